@@ -1,0 +1,82 @@
+# flexid: one Makefile. Settings first; `make help` lists the targets.
+CC       ?= cc
+OPT      ?= -O2
+CFLAGS   ?= $(OPT) -g
+WARN     := -std=c11 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Wshadow -Wconversion \
+            -Wstrict-prototypes -Wmissing-prototypes -Werror=implicit-function-declaration
+CPPFLAGS += -Imodel -Iident -MMD -MP
+LAPACK   := -llapacke -llapack -lblas
+LDLIBS   := $(LAPACK) -lm
+CLI_LIBS := -lcsv $(LDLIBS)
+TEST_LIBS:= -lcmocka
+BUILD    ?= build
+DEBS     := build-essential liblapacke-dev liblapack-dev libblas-dev libcsv-dev libnlopt-dev \
+            libcmocka-dev
+
+# Sanitizer build: `make sanitize` builds into build-san and runs the tests there.
+SAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
+
+MODEL_SRC := model/arm.c model/eval.c model/kin.c model/track.c
+IDENT_SRC := ident/cli.c ident/csvread.c ident/cmd_freq.c ident/cmd_kin.c
+MODEL_OBJ := $(MODEL_SRC:%.c=$(BUILD)/%.o) $(BUILD)/reference_arm.o
+IDENT_OBJ := $(IDENT_SRC:%.c=$(BUILD)/%.o)
+TESTS     := $(BUILD)/test_model $(BUILD)/test_cli $(BUILD)/test_csvread
+
+.PHONY: all test bench deps clean sanitize help
+all: $(BUILD)/flexid
+
+help:
+	@echo "make            build $(BUILD)/flexid"
+	@echo "make test       run every test; ends with 'N passed, N failed'"
+	@echo "make bench      model evaluation and CLI throughput figures"
+	@echo "make deps       install the Debian packages the build and tests need (root)"
+	@echo "make sanitize   build with ASan+UBSan into build-san and run the tests"
+	@echo "make clean      remove build outputs"
+
+$(BUILD)/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(WARN) $(CFLAGS) -c $< -o $@
+
+# The reference arm is compiled in from its description file, so the two cannot drift apart.
+$(BUILD)/reference_arm.c: arms/reference.arm
+	@mkdir -p $(dir $@)
+	{ echo '/* generated from arms/reference.arm by the Makefile */'; \
+	  echo 'extern const char flex_reference_arm[];'; \
+	  echo 'const char flex_reference_arm[] ='; \
+	  sed -e 's/\\/\\\\/g' -e 's/"/\\"/g' -e 's/^/"/' -e 's/$$/\\n"/' $<; echo ';'; } > $@
+$(BUILD)/reference_arm.o: $(BUILD)/reference_arm.c
+	$(CC) $(WARN) $(CFLAGS) -c $< -o $@
+
+$(BUILD)/libflexmodel.a: $(MODEL_OBJ)
+	$(AR) rcs $@ $^
+
+$(BUILD)/flexid: $(BUILD)/ident/main.o $(IDENT_OBJ) $(BUILD)/libflexmodel.a
+	$(CC) $(CFLAGS) -o $@ $^ $(CLI_LIBS)
+
+$(BUILD)/test_model: $(BUILD)/tests/test_model.o $(BUILD)/libflexmodel.a
+	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) $(LDLIBS)
+$(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/ident/csvread.o
+	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) -lcsv
+$(BUILD)/test_cli: $(BUILD)/tests/test_cli.o
+	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS)
+$(BUILD)/bench_model: $(BUILD)/bench/bench_model.o $(BUILD)/libflexmodel.a
+	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
+
+test: $(BUILD)/flexid $(TESTS)
+	@FLEXID=$(BUILD)/flexid sh tests/run.sh $(TESTS)
+
+bench: $(BUILD)/flexid $(BUILD)/bench_model
+	$(BUILD)/bench_model
+	sh bench/bench_cli.sh $(BUILD)/flexid
+
+sanitize:
+	$(MAKE) BUILD=build-san CFLAGS="$(SAN_FLAGS)" test
+
+deps:
+	apt-get update -qq
+	DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(DEBS)
+
+clean:
+	rm -rf build build-san
+
+-include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

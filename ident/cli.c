@@ -1,0 +1,194 @@
+/* cli.c: option handling shared by the flexid commands (interface.md, "Parameters"). */
+#include "cli.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+int cli_error(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fputs("flexid: ", stderr);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+    va_end(ap);
+    return EXIT_USAGE;
+}
+
+int cli_parse_double(const char *s, double *v)
+{
+    char *end;
+    while (*s == ' ') s++;
+    if (!*s) return -1;
+    errno = 0;
+    *v = strtod(s, &end);
+    while (*end == ' ' || *end == '\r') end++;
+    return end != s && *end == '\0' && errno != ERANGE && isfinite(*v) ? 0 : -1;
+}
+
+void cli_model_opts_init(cli_model_opts *o)
+{
+    memset(o, 0, sizeof *o);
+    o->unit = 1;
+    o->unit_name = "norm";
+}
+
+int cli_model_option(cli_model_opts *o, int id, const char *arg)
+{
+    switch (id) {
+    case OPT_ARM: o->arm_path = arg; return 1;
+    case OPT_SET:
+        if (o->nsets == (int)(sizeof o->sets / sizeof o->sets[0])) {
+            cli_error("too many --set options");
+            return -1;
+        }
+        o->sets[o->nsets++] = arg;
+        return 1;
+    case OPT_AT: o->at = arg; return 1;
+    case OPT_CONFIGS: o->configs = arg; return 1;
+    case OPT_LOCK: o->lock = arg; return 1;
+    case OPT_UNIT:
+        if (strcmp(arg, "norm") && strcmp(arg, "hz") && strcmp(arg, "rad/s")) {
+            cli_error("--unit %s: expected norm, hz or rad/s", arg);
+            return -1;
+        }
+        o->unit_name = arg;
+        return 1;
+    case OPT_FORMAT:
+        if (strcmp(arg, "table") && strcmp(arg, "csv")) {
+            cli_error("--format %s: expected table or csv", arg);
+            return -1;
+        }
+        o->csv = strcmp(arg, "csv") == 0;
+        return 1;
+    default: return 0;
+    }
+}
+
+static char *read_file(const char *path, size_t *len)
+{
+    FILE *fp = fopen(path, "rb");
+    if (!fp) return NULL;
+    size_t cap = 1 << 14, n = 0;
+    char *buf = malloc(cap);
+    while (buf) {
+        n += fread(buf + n, 1, cap - n, fp);
+        if (n < cap) break;
+        if (cap >= (size_t)1 << 26) { free(buf); buf = NULL; errno = EFBIG; break; }
+        char *nb = realloc(buf, cap *= 2);
+        if (!nb) { free(buf); buf = NULL; }
+        buf = nb;
+    }
+    int bad = buf && ferror(fp);
+    fclose(fp);
+    if (bad) { free(buf); return NULL; }
+    *len = n;
+    return buf;
+}
+
+flex_arm *cli_load_arm(const cli_model_opts *o)
+{
+    flex_arm *arm = flex_arm_new();
+    if (!arm) { cli_error("out of memory"); return NULL; }
+    flex_status st;
+    if (o->arm_path) {
+        size_t len = 0;
+        char *text = read_file(o->arm_path, &len);
+        if (!text) {
+            cli_error("%s: %s", o->arm_path, strerror(errno));
+            flex_arm_free(arm);
+            return NULL;
+        }
+        st = flex_arm_read(arm, text, len, o->arm_path);
+        free(text);
+    } else {
+        st = flex_arm_read_reference(arm);
+    }
+    if (st) {
+        cli_error("%s", flex_arm_errmsg(arm));
+        flex_arm_free(arm);
+        return NULL;
+    }
+    for (int i = 0; i < o->nsets; i++) {
+        const char *eq = strchr(o->sets[i], '=');
+        char name[64];
+        double v;
+        if (!eq || eq == o->sets[i] || (size_t)(eq - o->sets[i]) >= sizeof name) {
+            cli_error("--set %s: expected NAME=VALUE", o->sets[i]);
+            flex_arm_free(arm);
+            return NULL;
+        }
+        memcpy(name, o->sets[i], (size_t)(eq - o->sets[i]));
+        name[eq - o->sets[i]] = '\0';
+        if (cli_parse_double(eq + 1, &v)) {
+            cli_error("--set %s: \"%s\" is not a finite number", o->sets[i], eq + 1);
+            flex_arm_free(arm);
+            return NULL;
+        }
+        if ((st = flex_arm_set(arm, name, v)) != FLEX_OK) {
+            cli_error("--set %s: %s", o->sets[i], flex_arm_errmsg(arm));
+            flex_arm_free(arm);
+            return NULL;
+        }
+    }
+    return arm;
+}
+
+int cli_parse_angles(const char *s, int njoints, double *deg, char *err, size_t errlen)
+{
+    int k = 0;
+    const char *p = s;
+    for (;;) {
+        const char *comma = strchr(p, ',');
+        size_t n = comma ? (size_t)(comma - p) : strlen(p);
+        char tok[64];
+        if (k == njoints) {
+            snprintf(err, errlen, "\"%s\": expected %d angles (degrees, comma-separated) for a %d-joint arm",
+                     s, njoints, njoints);
+            return -1;
+        }
+        if (n >= sizeof tok) n = sizeof tok - 1;
+        memcpy(tok, p, n);
+        tok[n] = '\0';
+        if (cli_parse_double(tok, &deg[k])) {
+            snprintf(err, errlen, "\"%s\": angle %d \"%s\" is not a finite number", s, k + 1, tok);
+            return -1;
+        }
+        k++;
+        if (!comma) break;
+        p = comma + 1;
+    }
+    if (k != njoints) {
+        snprintf(err, errlen, "\"%s\": expected %d angles (degrees, comma-separated) for a %d-joint arm",
+                 s, njoints, njoints);
+        return -1;
+    }
+    return 0;
+}
+
+int cli_parse_locks(const char *s, int njoints, unsigned *mask, char *err, size_t errlen)
+{
+    *mask = 0;
+    const char *p = s;
+    while (*p) {
+        while (*p == ' ' || *p == ',' || *p == '\r') p++;
+        if (!*p) break;
+        char *end;
+        errno = 0;
+        long j = strtol(p, &end, 10);
+        if (end == p || errno || (*end && *end != ' ' && *end != ',' && *end != '\r')) {
+            snprintf(err, errlen, "lock \"%s\": joint numbers separated by commas or spaces", s);
+            return -1;
+        }
+        if (j < 1 || j > njoints) {
+            snprintf(err, errlen, "lock \"%s\": joint %ld does not exist (the arm has joints 1-%d)", s, j, njoints);
+            return -1;
+        }
+        *mask |= 1u << (j - 1);
+        p = end;
+    }
+    return 0;
+}

@@ -1,0 +1,242 @@
+/* cmd_freq.c: `flexid freq` (natural frequencies and families at configurations, interface.md)
+ * and `flexid sweep` (the same along an ordered sweep, with track ids that follow each mode's
+ * shape across crossings, model-notes section 5). */
+#include "cli.h"
+#include "commands.h"
+#include "csvread.h"
+
+#include <getopt.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+enum { OPT_FROM = 2000, OPT_TO, OPT_STEPS };
+
+static const char freq_usage[] =
+    "usage: flexid freq [--arm FILE] [--set NAME=VALUE]... (--at TH1,TH2,TH3 | --configs FILE)\n"
+    "                   [--lock J[,J...]] [--unit norm|hz|rad/s] [--format table|csv]\n"
+    "\n"
+    "Natural frequencies and mode families (t tangential, r radial) of the arm linearized at\n"
+    "each configuration; rigid modes print 0, an unstable mode (gravity) prints minus its\n"
+    "growth rate. Angles in degrees, one per joint.\n"
+    "\n"
+    "  --arm FILE        arm description (docs/arm-format.md); default: the reference arm\n"
+    "  --set NAME=VALUE  override a named parameter (repeatable)\n"
+    "  --at A,B,C        one configuration\n"
+    "  --configs FILE    CSV: config,theta1_deg,theta2_deg,theta3_deg[,lock]\n"
+    "  --lock J,...      lock joints (added to a row's lock column)\n"
+    "  --unit U          norm (multiples of omega, default), hz or rad/s\n"
+    "  --format F        table (default) or csv: config,theta*_deg,mode,family,freq\n";
+
+static const char sweep_usage[] =
+    "usage: flexid sweep [--arm FILE] [--set NAME=VALUE]...\n"
+    "                    (--configs FILE | --from A,B,C --to A,B,C --steps N)\n"
+    "                    [--lock J[,J...]] [--unit norm|hz|rad/s] [--format table|csv]\n"
+    "\n"
+    "Frequencies along an ordered sweep of configurations, with a track id per mode that\n"
+    "follows its shape (mass-weighted MAC between neighbours, optimal assignment), so that\n"
+    "crossing branches keep their ids. Output: the columns of `flexid freq` and `track`.\n"
+    "`--steps N` gives N configurations from --from to --to inclusive (N >= 2).\n";
+
+typedef struct {
+    const cli_model_opts *o;
+    flex_arm *arm;
+    flex_ws *ws;
+    flex_tracker *tracker;       /* sweep only */
+    unsigned base_locks;
+    double unit;
+    int njoints, rows;
+    int ids[FLEX_MAX_COORDS];
+} freq_run;
+
+static void print_header(const freq_run *r)
+{
+    if (r->o->csv) {
+        printf("config");
+        for (int j = 0; j < r->njoints; j++) printf(",theta%d_deg", j + 1);
+        printf(",mode,family,freq%s\n", r->tracker ? ",track" : "");
+    } else {
+        printf("%-10s", "config");
+        for (int j = 0; j < r->njoints; j++) printf(" %9s%d", "theta", j + 1);
+        printf(" %5s %6s %14s%s\n", "mode", "family", r->o->unit_name, r->tracker ? "  track" : "");
+    }
+}
+
+/* Evaluate one configuration and print its modes. */
+static int run_config(freq_run *r, const char *id, const double *deg, unsigned locks)
+{
+    double th[FLEX_MAX_JOINTS];
+    for (int j = 0; j < r->njoints; j++) th[j] = deg[j] * (3.14159265358979323846 / 180);
+    if (flex_ws_set_locks(r->ws, locks | r->base_locks) != FLEX_OK)
+        return cli_error("%s", flex_ws_errmsg(r->ws));
+    if (flex_eval(r->ws, th, r->tracker ? FLEX_WANT_SHAPES : 0) != FLEX_OK) {
+        cli_error("config %s: %s", id, flex_ws_errmsg(r->ws));
+        return EXIT_COMPUTE;
+    }
+    if (r->tracker && flex_tracker_step(r->tracker, r->ws, r->ids) != FLEX_OK) {
+        cli_error("config %s: mode tracking failed", id);
+        return EXIT_COMPUTE;
+    }
+    for (int m = 0; m < flex_nmodes(r->ws); m++) {
+        double f = flex_freq(r->ws, m) * r->unit;
+        char fam = (char)flex_mode_family(r->ws, m);
+        if (r->o->csv) {
+            printf("%s", id);
+            for (int j = 0; j < r->njoints; j++) printf(",%.10g", deg[j]);
+            printf(",%d,%c,%.10g", m + 1, fam, f);
+            if (r->tracker) printf(",%d", r->ids[m]);
+            putchar('\n');
+        } else {
+            printf("%-10s", id);
+            for (int j = 0; j < r->njoints; j++) printf(" %10.4f", deg[j]);
+            printf(" %5d %6c %14.6f", m + 1, fam, f);
+            if (r->tracker) printf("  %5d", r->ids[m]);
+            if (f < 0) printf("  unstable: growth rate %.6f", -f);
+            putchar('\n');
+        }
+    }
+    r->rows++;
+    return EXIT_OK;
+}
+
+/* --configs: validated completely first, so bad input prints no data at all; then streamed. */
+static int run_configs_file(freq_run *r)
+{
+    char err[512];
+    csvr *in = csvr_open(r->o->configs, err, sizeof err);
+    if (!in) return cli_error("%s", err);
+    int rc = EXIT_OK, col[FLEX_MAX_JOINTS], cid, clock, ncols = 0;
+    for (int pass = 0; pass < 2 && rc == EXIT_OK; pass++) {
+        if (pass == 1 && csvr_rewind(in) != 0) { rc = cli_error("%s: cannot read it twice", csvr_path(in)); break; }
+        int got = csvr_next(in);
+        if (got < 0) { rc = cli_error("%s", csvr_error(in)); break; }
+        if (got == 0) { rc = cli_error("%s: empty file (expected a header line)", csvr_path(in)); break; }
+        ncols = csvr_nfields(in);
+        cid = csvr_column(in, "config");
+        clock = csvr_column(in, "lock");
+        for (int j = 0; j < r->njoints; j++) {
+            char name[32];
+            snprintf(name, sizeof name, "theta%d_deg", j + 1);
+            col[j] = csvr_column(in, name);
+            if (col[j] < 0) { rc = cli_error("%s:%d: missing column %s", csvr_path(in), csvr_line(in), name); break; }
+        }
+        if (rc) break;
+        if (cid < 0) { rc = cli_error("%s:%d: missing column config", csvr_path(in), csvr_line(in)); break; }
+        if (pass == 1) print_header(r);
+        int nrows = 0;
+        while (rc == EXIT_OK && (got = csvr_next(in)) == 1) {
+            double deg[FLEX_MAX_JOINTS];
+            unsigned locks = 0;
+            if (csvr_nfields(in) != ncols) {
+                rc = cli_error("%s:%d: %d fields, the header has %d", csvr_path(in), csvr_line(in),
+                               csvr_nfields(in), ncols);
+                break;
+            }
+            const char *id = csvr_field(in, cid);
+            if (!*id) { rc = cli_error("%s:%d: empty config id", csvr_path(in), csvr_line(in)); break; }
+            for (int j = 0; j < r->njoints && rc == EXIT_OK; j++)
+                if (cli_parse_double(csvr_field(in, col[j]), &deg[j]))
+                    rc = cli_error("%s:%d: theta%d_deg \"%.40s\" is not a finite number", csvr_path(in),
+                                   csvr_line(in), j + 1, csvr_field(in, col[j]));
+            if (rc == EXIT_OK && clock >= 0
+                && cli_parse_locks(csvr_field(in, clock), r->njoints, &locks, err, sizeof err))
+                rc = cli_error("%s:%d: %s", csvr_path(in), csvr_line(in), err);
+            if (rc == EXIT_OK && pass == 1) rc = run_config(r, id, deg, locks);
+            nrows++;
+        }
+        if (got < 0) rc = cli_error("%s", csvr_error(in));
+        if (rc == EXIT_OK && nrows == 0) rc = cli_error("%s: no configurations (header only)", csvr_path(in));
+    }
+    csvr_close(in);
+    return rc;
+}
+
+static int freq_main(int argc, char **argv, int sweep)
+{
+    static const struct option longopts[] = {
+        CLI_MODEL_LONGOPTS,
+        { "configs", required_argument, NULL, OPT_CONFIGS },
+        { "from", required_argument, NULL, OPT_FROM },
+        { "to", required_argument, NULL, OPT_TO },
+        { "steps", required_argument, NULL, OPT_STEPS },
+        { NULL, 0, NULL, 0 }
+    };
+    const char *usage = sweep ? sweep_usage : freq_usage;
+    cli_model_opts o;
+    cli_model_opts_init(&o);
+    const char *from = NULL, *to = NULL, *steps = NULL;
+    int c;
+    opterr = 0;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "", longopts, NULL)) != -1) {
+        if (c == OPT_HELP) { fputs(usage, stdout); return EXIT_OK; }
+        int took = cli_model_option(&o, c, optarg);
+        if (took < 0) return EXIT_USAGE;
+        if (took) continue;
+        if (sweep && c == OPT_FROM) from = optarg;
+        else if (sweep && c == OPT_TO) to = optarg;
+        else if (sweep && c == OPT_STEPS) steps = optarg;
+        else {
+            cli_error("%s: unknown or incomplete option %s", argv[0], argv[optind - 1]);
+            fputs(usage, stderr);
+            return EXIT_USAGE;
+        }
+    }
+    if (optind < argc) return cli_error("%s: unexpected argument \"%s\"", argv[0], argv[optind]);
+    if (sweep) {
+        int ranged = from || to || steps;
+        if (ranged && (!from || !to || !steps)) return cli_error("sweep: --from, --to and --steps go together");
+        if (ranged == !!o.configs) return cli_error("sweep: give --configs FILE or --from/--to/--steps");
+        if (o.at) return cli_error("sweep: --at is for `flexid freq`");
+    } else if (!!o.at == !!o.configs) {
+        return cli_error("freq: give exactly one of --at or --configs (see flexid freq --help)");
+    }
+
+    freq_run r = { .o = &o };
+    int rc = EXIT_OK;
+    char err[256];
+    if (!(r.arm = cli_load_arm(&o))) return EXIT_USAGE;
+    r.njoints = flex_arm_njoints(r.arm);
+    double omega = flex_arm_omega(r.arm);
+    r.unit = strcmp(o.unit_name, "hz") == 0 ? omega / (2 * 3.14159265358979323846)
+             : strcmp(o.unit_name, "rad/s") == 0 ? omega : 1;
+    if (o.lock && cli_parse_locks(o.lock, r.njoints, &r.base_locks, err, sizeof err)) {
+        rc = cli_error("--lock %s", err);
+        goto done;
+    }
+    r.ws = flex_ws_new(r.arm);
+    if (sweep) r.tracker = flex_tracker_new(flex_arm_ncoords(r.arm));
+    if (!r.ws || (sweep && !r.tracker)) { rc = cli_error("out of memory"); goto done; }
+
+    double a[FLEX_MAX_JOINTS], b[FLEX_MAX_JOINTS];
+    if (o.at) {
+        if (cli_parse_angles(o.at, r.njoints, a, err, sizeof err)) { rc = cli_error("--at %s", err); goto done; }
+        print_header(&r);
+        rc = run_config(&r, "at", a, 0);
+    } else if (o.configs) {
+        rc = run_configs_file(&r);
+    } else {
+        char *end;
+        long n = strtol(steps, &end, 10);
+        if (*end || n < 2 || n > 1000000) { rc = cli_error("--steps %s: an integer from 2 to 1000000", steps); goto done; }
+        if (cli_parse_angles(from, r.njoints, a, err, sizeof err)) { rc = cli_error("--from %s", err); goto done; }
+        if (cli_parse_angles(to, r.njoints, b, err, sizeof err)) { rc = cli_error("--to %s", err); goto done; }
+        print_header(&r);
+        for (long i = 0; i < n && rc == EXIT_OK; i++) {
+            double deg[FLEX_MAX_JOINTS], s = (double)i / (double)(n - 1);
+            char id[24];
+            for (int j = 0; j < r.njoints; j++) deg[j] = a[j] + s * (b[j] - a[j]);
+            snprintf(id, sizeof id, "%ld", i + 1);
+            rc = run_config(&r, id, deg, 0);
+        }
+    }
+    if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the output failed");
+done:
+    flex_tracker_free(r.tracker);
+    flex_ws_free(r.ws);
+    flex_arm_free(r.arm);
+    return rc;
+}
+
+int cmd_freq(int argc, char **argv) { return freq_main(argc, argv, 0); }
+int cmd_sweep(int argc, char **argv) { return freq_main(argc, argv, 1); }

@@ -1,0 +1,10 @@
+/* commands.h: the flexid subcommands; each takes its own argv (argv[0] = command name) and
+ * returns the exit status of interface.md. */
+#ifndef COMMANDS_H
+#define COMMANDS_H
+
+int cmd_freq(int argc, char **argv);
+int cmd_sweep(int argc, char **argv);
+int cmd_kin(int argc, char **argv);
+
+#endif

@@ -1,0 +1,523 @@
+/* arm.c: the arm description (docs/arm-format.md): reading it, its named parameters and the
+ * physical checks on every value, so that a fit or --set cannot build a non-physical arm. */
+#include "arm_impl.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+extern const char flex_reference_arm[];   /* arms/reference.arm, generated into the build */
+
+const char *flex_reference_text(void) { return flex_reference_arm; }
+
+const char *flex_strerror(flex_status st)
+{
+    switch (st) {
+    case FLEX_OK: return "success";
+    case FLEX_EINVAL: return "invalid argument";
+    case FLEX_ENOMEM: return "out of memory";
+    case FLEX_EPARAM: return "unknown parameter";
+    case FLEX_EVALUE: return "non-physical value";
+    case FLEX_ESYNTAX: return "malformed arm description";
+    case FLEX_ELAPACK: return "LAPACK failure";
+    case FLEX_ELOCK: return "no such joint to lock";
+    case FLEX_ELIMIT: return "arm too large";
+    }
+    return "unknown status";
+}
+
+/* ---------------------------------------------------------------- statements */
+
+typedef enum { C_ANY, C_NONNEG, C_POS } constraint;
+
+typedef struct {
+    const char *key;
+    int slot;
+    constraint check;
+    double fallback;     /* default when absent (NAN = required) */
+    const char *what;    /* for messages */
+} key_spec;
+
+typedef struct {
+    const char *word;
+    flex_elem_kind kind;
+    int named;           /* takes a NAME after the statement word */
+    int has_axis;
+    key_spec keys[FLEX_MAX_FIELDS + 1];
+} stmt_spec;
+
+#define END_KEYS { NULL, 0, C_ANY, 0, NULL }
+static const stmt_spec stmts[] = {
+    { "joint", EL_JOINT, 1, 1, {
+        { "offset", JF_OFFSET, C_ANY, 0, "joint offset" },
+        { "inertia", JF_INERTIA, C_NONNEG, 0, "rotor inertia" },
+        { "gear", JF_GEAR, C_POS, 0, "gear stiffness" }, END_KEYS } },
+    { "rigid", EL_RIGID, 0, 0, {
+        { "x", RF_X, C_ANY, 0, "offset" }, { "y", RF_Y, C_ANY, 0, "offset" },
+        { "z", RF_Z, C_ANY, 0, "offset" }, END_KEYS } },
+    { "rotate", EL_ROTATE, 0, 1, {
+        { "angle", TF_ANGLE, C_ANY, NAN, "rotation angle" }, END_KEYS } },
+    { "flex", EL_FLEX, 1, 0, {
+        { "length", FF_LENGTH, C_POS, NAN, "link length" },
+        { "kby", FF_KBY, C_NONNEG, 0, "bending stiffness" },
+        { "kbz", FF_KBZ, C_NONNEG, 0, "bending stiffness" },
+        { "kt", FF_KT, C_NONNEG, 0, "torsional stiffness" }, END_KEYS } },
+    { "body", EL_BODY, 1, 0, {
+        { "mass", BF_MASS, C_NONNEG, 0, "mass" }, { "ixx", BF_IXX, C_NONNEG, 0, "inertia" },
+        { "iyy", BF_IYY, C_NONNEG, 0, "inertia" }, { "izz", BF_IZZ, C_NONNEG, 0, "inertia" },
+        { "ixy", BF_IXY, C_ANY, 0, "inertia" }, { "ixz", BF_IXZ, C_ANY, 0, "inertia" },
+        { "iyz", BF_IYZ, C_ANY, 0, "inertia" }, END_KEYS } },
+};
+enum { NSTMTS = sizeof stmts / sizeof stmts[0] };
+
+static const stmt_spec *spec_of(flex_elem_kind kind)
+{
+    for (int i = 0; i < NSTMTS; i++)
+        if (stmts[i].kind == kind) return &stmts[i];
+    return NULL;
+}
+
+/* ---------------------------------------------------------------- lifecycle */
+
+flex_arm *flex_arm_new(void)
+{
+    flex_arm *arm = calloc(1, sizeof *arm);
+    if (arm) {
+        arm->omega = (flex_value){ -1, 1.0 };
+        arm->gravity = (flex_value){ -1, 0.0 };
+    }
+    return arm;
+}
+
+void flex_arm_free(flex_arm *arm) { free(arm); }
+
+const char *flex_arm_errmsg(const flex_arm *arm) { return arm ? arm->errmsg : "no arm"; }
+
+static flex_status fail(flex_arm *arm, flex_status st, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(arm->errmsg, sizeof arm->errmsg, fmt, ap);
+    va_end(ap);
+    return st;
+}
+
+/* ---------------------------------------------------------------- physical checks */
+
+static int check_value(constraint c, double v)
+{
+    if (!isfinite(v)) return 0;
+    if (c == C_NONNEG) return v >= 0;
+    if (c == C_POS) return v > 0;
+    return 1;
+}
+
+/* An inertia tensor must be positive semi-definite (all principal minors >= 0). */
+static int inertia_psd(const flex_arm *arm, const flex_elem *e)
+{
+    double xx = flex_value_of(arm, e->field[BF_IXX]), yy = flex_value_of(arm, e->field[BF_IYY]);
+    double zz = flex_value_of(arm, e->field[BF_IZZ]), xy = flex_value_of(arm, e->field[BF_IXY]);
+    double xz = flex_value_of(arm, e->field[BF_IXZ]), yz = flex_value_of(arm, e->field[BF_IYZ]);
+    double tol = 1e-12 * (xx + yy + zz) * (xx + yy + zz);
+    double det = xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
+    return xx * yy - xy * xy >= -tol && xx * zz - xz * xz >= -tol
+           && yy * zz - yz * yz >= -tol && det >= -tol * (xx + yy + zz);
+}
+
+/* Check every field of element e; on failure a message names the line and the field. */
+static flex_status check_elem(flex_arm *arm, const flex_elem *e, const char *source)
+{
+    const stmt_spec *s = spec_of(e->kind);
+    for (const key_spec *k = s->keys; k->key; k++) {
+        if (e->kind == EL_JOINT && k->slot == JF_GEAR && !e->geared) continue;
+        double v = flex_value_of(arm, e->field[k->slot]);
+        if (!check_value(k->check, v)) {
+            const flex_value *fv = &e->field[k->slot];
+            char via[FLEX_NAMELEN + 16] = "";
+            if (fv->param >= 0) snprintf(via, sizeof via, " (parameter %s)", arm->param_name[fv->param]);
+            return fail(arm, FLEX_EVALUE, "%s:%d: %s %s=%g%s must be %s", source, e->line,
+                        k->what, k->key, v, via,
+                        k->check == C_POS ? "> 0" : k->check == C_NONNEG ? ">= 0" : "finite");
+        }
+    }
+    if (e->kind == EL_BODY && !inertia_psd(arm, e))
+        return fail(arm, FLEX_EVALUE, "%s:%d: inertia tensor is not positive semi-definite",
+                    source, e->line);
+    return FLEX_OK;
+}
+
+static flex_status check_all(flex_arm *arm, const char *source)
+{
+    double om = flex_value_of(arm, arm->omega), g = flex_value_of(arm, arm->gravity);
+    if (!(isfinite(om) && om > 0)) return fail(arm, FLEX_EVALUE, "%s: omega=%g must be > 0", source, om);
+    if (!isfinite(g)) return fail(arm, FLEX_EVALUE, "%s: gravity must be finite", source);
+    for (int i = 0; i < arm->nelems; i++) {
+        flex_status st = check_elem(arm, &arm->elem[i], source);
+        if (st) return st;
+    }
+    return FLEX_OK;
+}
+
+/* ---------------------------------------------------------------- parameters */
+
+int flex_arm_nparams(const flex_arm *arm) { return arm->nparams; }
+
+const char *flex_arm_param_name(const flex_arm *arm, int i)
+{
+    return i >= 0 && i < arm->nparams ? arm->param_name[i] : NULL;
+}
+
+int flex_arm_param_index(const flex_arm *arm, const char *name)
+{
+    for (int i = 0; i < arm->nparams; i++)
+        if (strcmp(arm->param_name[i], name) == 0) return i;
+    return -1;
+}
+
+double flex_arm_param_value(const flex_arm *arm, int i)
+{
+    return i >= 0 && i < arm->nparams ? arm->param_value[i] : NAN;
+}
+
+flex_status flex_arm_set_index(flex_arm *arm, int i, double value)
+{
+    if (i < 0 || i >= arm->nparams) return fail(arm, FLEX_EINVAL, "parameter index %d out of range", i);
+    double old = arm->param_value[i];
+    arm->param_value[i] = value;
+    char what[FLEX_NAMELEN + 16];
+    snprintf(what, sizeof what, "%s=%g", arm->param_name[i], value);
+    flex_status st = isfinite(value) ? check_all(arm, what)
+                                     : fail(arm, FLEX_EVALUE, "%s: not a finite number", what);
+    if (st) arm->param_value[i] = old;   /* the arm stays physical */
+    return st;
+}
+
+flex_status flex_arm_set(flex_arm *arm, const char *name, double value)
+{
+    int i = flex_arm_param_index(arm, name);
+    if (i < 0) {
+        char known[FLEX_ERRLEN / 2] = "";
+        size_t used = 0;
+        for (int j = 0; j < arm->nparams && used + FLEX_NAMELEN + 2 < sizeof known; j++)
+            used += (size_t)snprintf(known + used, sizeof known - used, "%s%s", j ? " " : "",
+                                     arm->param_name[j]);
+        return fail(arm, FLEX_EPARAM, "unknown parameter '%s' (the arm has: %s)", name, known);
+    }
+    return flex_arm_set_index(arm, i, value);
+}
+
+flex_status flex_arm_get(const flex_arm *arm, const char *name, double *value)
+{
+    int i = flex_arm_param_index(arm, name);
+    if (i < 0) return FLEX_EPARAM;
+    *value = arm->param_value[i];
+    return FLEX_OK;
+}
+
+/* ---------------------------------------------------------------- structure */
+
+int flex_arm_njoints(const flex_arm *arm) { return arm->njoints; }
+int flex_arm_ncoords(const flex_arm *arm) { return arm->ncoords; }
+int flex_arm_nbodies(const flex_arm *arm) { return arm->nbodies; }
+double flex_arm_omega(const flex_arm *arm) { return flex_value_of(arm, arm->omega); }
+
+const char *flex_arm_coord_name(const flex_arm *arm, int i)
+{
+    return i >= 0 && i < arm->ncoords ? arm->coord[i].name : NULL;
+}
+
+int flex_arm_coord_index(const flex_arm *arm, const char *name)
+{
+    for (int i = 0; i < arm->ncoords; i++)
+        if (strcmp(arm->coord[i].name, name) == 0) return i;
+    return -1;
+}
+
+const char *flex_arm_body_name(const flex_arm *arm, int b)
+{
+    return b >= 0 && b < arm->nbodies ? arm->body_name[b] : NULL;
+}
+
+int flex_arm_body_index(const flex_arm *arm, const char *name)
+{
+    for (int b = 0; b < arm->nbodies; b++)
+        if (strcmp(arm->body_name[b], name) == 0) return b;
+    return -1;
+}
+
+int flex_arm_joint_input(const flex_arm *arm, int joint)
+{
+    if (joint < 1 || joint > arm->njoints) return -1;
+    const flex_elem *e = &arm->elem[arm->joint_elem[joint - 1]];
+    return e->coord + (e->geared ? 1 : 0);
+}
+
+/* ---------------------------------------------------------------- reading */
+
+enum { MAX_WORDS = 16 };
+
+static int is_identifier(const char *s)
+{
+    if (!isalpha((unsigned char)*s)) return 0;
+    for (; *s; s++)
+        if (!isalnum((unsigned char)*s) && *s != '_') return 0;
+    return 1;
+}
+
+static int parse_number(const char *s, double *v)
+{
+    char *end;
+    errno = 0;
+    *v = strtod(s, &end);
+    return end != s && *end == '\0' && errno == 0 && isfinite(*v);
+}
+
+/* A field value: a number, or a parameter declared earlier. */
+static flex_status parse_value(flex_arm *arm, const char *s, flex_value *out, const char *where)
+{
+    double v;
+    if (parse_number(s, &v)) { *out = (flex_value){ -1, v }; return FLEX_OK; }
+    int p = flex_arm_param_index(arm, s);
+    if (p >= 0) { *out = (flex_value){ p, 0 }; return FLEX_OK; }
+    return fail(arm, FLEX_ESYNTAX, "%s: \"%s\" is neither a number nor a declared parameter",
+                where, s);
+}
+
+static int name_taken(const flex_arm *arm, const char *name)
+{
+    for (int j = 0; j < arm->njoints; j++)
+        if (strcmp(arm->joint_name[j], name) == 0) return 1;
+    for (int b = 0; b < arm->nbodies; b++)
+        if (strcmp(arm->body_name[b], name) == 0) return 1;
+    return flex_arm_coord_index(arm, name) >= 0;
+}
+
+static flex_status add_coord(flex_arm *arm, flex_coord_kind kind, int axis, const char *name,
+                             const char *where)
+{
+    if (arm->ncoords >= FLEX_MAX_COORDS)
+        return fail(arm, FLEX_ELIMIT, "%s: more than %d coordinates", where, FLEX_MAX_COORDS);
+    flex_coord *c = &arm->coord[arm->ncoords++];
+    c->kind = kind;
+    c->elem = arm->nelems;
+    c->axis = axis;
+    snprintf(c->name, sizeof c->name, "%s", name);
+    return FLEX_OK;
+}
+
+/* One element statement: words[0] is the statement, then NAME (if named), then key=value. */
+static flex_status parse_element(flex_arm *arm, const stmt_spec *s, char **words, int nw,
+                                 const char *where, int line)
+{
+    if (arm->nelems >= FLEX_MAX_ELEMS)
+        return fail(arm, FLEX_ELIMIT, "%s: more than %d elements", where, FLEX_MAX_ELEMS);
+    flex_elem *e = &arm->elem[arm->nelems];
+    memset(e, 0, sizeof *e);
+    e->kind = s->kind;
+    e->line = line;
+    e->axis = -1;
+    int first = 1;
+    const char *name = "";
+    if (s->named) {
+        if (nw < 2 || strchr(words[1], '='))
+            return fail(arm, FLEX_ESYNTAX, "%s: %s needs a NAME", where, s->word);
+        name = words[1];
+        if (strlen(name) >= FLEX_NAMELEN || !isalnum((unsigned char)name[0]))
+            return fail(arm, FLEX_ESYNTAX, "%s: bad name \"%s\"", where, name);
+        for (const char *p = name; *p; p++)
+            if (!isalnum((unsigned char)*p) && *p != '_')
+                return fail(arm, FLEX_ESYNTAX, "%s: bad name \"%s\"", where, name);
+        first = 2;
+    }
+    int seen[FLEX_MAX_FIELDS + 1] = { 0 };
+    int axis_seen = 0;
+    for (int i = first; i < nw; i++) {
+        char *eq = strchr(words[i], '=');
+        if (!eq || eq == words[i] || eq[1] == '\0')
+            return fail(arm, FLEX_ESYNTAX, "%s: expected key=value, got \"%s\"", where, words[i]);
+        *eq = '\0';
+        const char *key = words[i], *val = eq + 1;
+        if (s->has_axis && strcmp(key, "axis") == 0) {
+            if (axis_seen++) return fail(arm, FLEX_ESYNTAX, "%s: axis given twice", where);
+            if (strlen(val) != 1 || val[0] < 'x' || val[0] > 'z')
+                return fail(arm, FLEX_ESYNTAX, "%s: axis=%s must be x, y or z", where, val);
+            e->axis = val[0] - 'x';
+            continue;
+        }
+        int k = 0;
+        while (s->keys[k].key && strcmp(s->keys[k].key, key) != 0) k++;
+        if (s->kind == EL_FLEX && strcmp(key, "kb") == 0) {
+            if (seen[FLEX_MAX_FIELDS]++ || seen[FF_KBY] || seen[FF_KBZ])
+                return fail(arm, FLEX_ESYNTAX, "%s: bending stiffness given twice", where);
+            flex_status st = parse_value(arm, val, &e->field[FF_KBY], where);
+            if (st) return st;
+            e->field[FF_KBZ] = e->field[FF_KBY];
+            continue;
+        }
+        if (!s->keys[k].key)
+            return fail(arm, FLEX_ESYNTAX, "%s: unknown key \"%s\" for %s", where, key, s->word);
+        int slot = s->keys[k].slot;
+        if (seen[slot]++ || (s->kind == EL_FLEX && (slot == FF_KBY || slot == FF_KBZ)
+                             && seen[FLEX_MAX_FIELDS]))
+            return fail(arm, FLEX_ESYNTAX, "%s: %s given twice", where, key);
+        flex_status st = parse_value(arm, val, &e->field[slot], where);
+        if (st) return st;
+        if (s->kind == EL_JOINT && slot == JF_GEAR) e->geared = 1;
+    }
+    if (s->has_axis && !axis_seen)
+        return fail(arm, FLEX_ESYNTAX, "%s: %s needs axis=x|y|z", where, s->word);
+    for (int k = 0; s->keys[k].key; k++) {
+        int slot = s->keys[k].slot;
+        if (seen[slot] || (s->kind == EL_FLEX && (slot == FF_KBY || slot == FF_KBZ)
+                           && seen[FLEX_MAX_FIELDS]))
+            continue;
+        if (isnan(s->keys[k].fallback))
+            return fail(arm, FLEX_ESYNTAX, "%s: %s needs %s=", where, s->word, s->keys[k].key);
+        e->field[slot] = (flex_value){ -1, s->keys[k].fallback };
+    }
+
+    if (s->named && name_taken(arm, name))
+        return fail(arm, FLEX_ESYNTAX, "%s: name \"%s\" used twice", where, name);
+    flex_status st = FLEX_OK;
+    char cname[FLEX_NAMELEN + 8];
+    switch (s->kind) {
+    case EL_JOINT:
+        if (arm->njoints >= FLEX_MAX_JOINTS)
+            return fail(arm, FLEX_ELIMIT, "%s: more than %d joints", where, FLEX_MAX_JOINTS);
+        e->index = arm->njoints;
+        e->coord = arm->ncoords;
+        snprintf(arm->joint_name[arm->njoints], FLEX_NAMELEN, "%s", name);
+        arm->joint_elem[arm->njoints++] = arm->nelems;
+        st = add_coord(arm, CO_JOINT, e->axis, name, where);
+        snprintf(cname, sizeof cname, "%s_rotor", name);
+        if (!st && e->geared) st = add_coord(arm, CO_ROTOR, e->axis, cname, where);
+        break;
+    case EL_FLEX: {
+        static const char *const prefix[5] = { "vy", "vz", "phx", "phy", "phz" };
+        static const flex_coord_kind kinds[5] = { CO_TRANS, CO_TRANS, CO_ROT, CO_ROT, CO_ROT };
+        static const int axes[5] = { 1, 2, 0, 1, 2 };
+        e->coord = arm->ncoords;
+        for (int i = 0; i < 5 && !st; i++) {
+            snprintf(cname, sizeof cname, "%s%s", prefix[i], name);
+            if (name_taken(arm, cname))
+                return fail(arm, FLEX_ESYNTAX, "%s: coordinate \"%s\" exists already", where, cname);
+            st = add_coord(arm, kinds[i], axes[i], cname, where);
+        }
+        break;
+    }
+    case EL_BODY:
+        if (arm->nbodies >= FLEX_MAX_BODIES)
+            return fail(arm, FLEX_ELIMIT, "%s: more than %d bodies", where, FLEX_MAX_BODIES);
+        e->index = arm->nbodies;
+        snprintf(arm->body_name[arm->nbodies], FLEX_NAMELEN, "%s", name);
+        arm->body_elem[arm->nbodies++] = arm->nelems;
+        break;
+    default:
+        break;
+    }
+    if (st) return st;
+    arm->nelems++;
+    return FLEX_OK;
+}
+
+static flex_status parse_line(flex_arm *arm, char *text, const char *source, int line)
+{
+    char where[FLEX_ERRLEN / 2];
+    snprintf(where, sizeof where, "%s:%d", source, line);
+    char *hash = strchr(text, '#');
+    if (hash) *hash = '\0';
+    char *words[MAX_WORDS];
+    int nw = 0;
+    for (char *tok = strtok(text, " \t\r\f\v"); tok; tok = strtok(NULL, " \t\r\f\v")) {
+        if (nw == MAX_WORDS) return fail(arm, FLEX_ESYNTAX, "%s: too many words", where);
+        words[nw++] = tok;
+    }
+    if (nw == 0) return FLEX_OK;
+    for (const char *p = words[0]; *p; p++)
+        if (!isprint((unsigned char)*p))
+            return fail(arm, FLEX_ESYNTAX, "%s: unreadable statement (not a text file?)", where);
+
+    if (strcmp(words[0], "param") == 0) {
+        double v;
+        if (nw != 3) return fail(arm, FLEX_ESYNTAX, "%s: expected: param NAME VALUE", where);
+        if (!is_identifier(words[1]) || strlen(words[1]) >= FLEX_NAMELEN)
+            return fail(arm, FLEX_ESYNTAX, "%s: bad parameter name \"%s\"", where, words[1]);
+        if (flex_arm_param_index(arm, words[1]) >= 0)
+            return fail(arm, FLEX_ESYNTAX, "%s: parameter \"%s\" declared twice", where, words[1]);
+        if (!parse_number(words[2], &v))
+            return fail(arm, FLEX_ESYNTAX, "%s: parameter value \"%s\" is not a finite number",
+                        where, words[2]);
+        if (arm->nparams >= FLEX_MAX_PARAMS)
+            return fail(arm, FLEX_ELIMIT, "%s: more than %d parameters", where, FLEX_MAX_PARAMS);
+        snprintf(arm->param_name[arm->nparams], FLEX_NAMELEN, "%s", words[1]);
+        arm->param_value[arm->nparams++] = v;
+        return FLEX_OK;
+    }
+    if (strcmp(words[0], "omega") == 0 || strcmp(words[0], "gravity") == 0) {
+        if (nw != 2) return fail(arm, FLEX_ESYNTAX, "%s: expected: %s VALUE", where, words[0]);
+        return parse_value(arm, words[1], words[0][0] == 'o' ? &arm->omega : &arm->gravity, where);
+    }
+    for (int i = 0; i < NSTMTS; i++)
+        if (strcmp(words[0], stmts[i].word) == 0)
+            return parse_element(arm, &stmts[i], words, nw, where, line);
+    return fail(arm, FLEX_ESYNTAX, "%s: unknown statement \"%.40s\"", where, words[0]);
+}
+
+flex_status flex_arm_read(flex_arm *arm, const char *text, size_t len, const char *source)
+{
+    if (!arm || !text || !source) return FLEX_EINVAL;
+    if (arm->nelems || arm->nparams) return fail(arm, FLEX_EINVAL, "arm is not empty");
+    enum { MAX_LINE = 4096 };
+    char buf[MAX_LINE];
+    flex_status st = FLEX_OK;
+    int line = 0;
+    size_t pos = 0;
+    while (pos < len && !st) {
+        size_t end = pos;
+        while (end < len && text[end] != '\n') end++;
+        line++;
+        if (memchr(text + pos, '\0', end - pos))
+            st = fail(arm, FLEX_ESYNTAX, "%s:%d: NUL byte (not a text file?)", source, line);
+        else if (end - pos >= MAX_LINE)
+            st = fail(arm, FLEX_ESYNTAX, "%s:%d: line longer than %d bytes", source, line, MAX_LINE - 1);
+        else {
+            memcpy(buf, text + pos, end - pos);
+            buf[end - pos] = '\0';
+            st = parse_line(arm, buf, source, line);
+        }
+        pos = end + 1;
+    }
+    if (!st && arm->njoints == 0) st = fail(arm, FLEX_ESYNTAX, "%s: the arm has no joint", source);
+    if (!st && arm->nbodies == 0) st = fail(arm, FLEX_ESYNTAX, "%s: the arm has no body", source);
+    if (!st) st = check_all(arm, source);
+    if (st) {
+        char keep[FLEX_ERRLEN];
+        memcpy(keep, arm->errmsg, sizeof keep);
+        memset(arm, 0, sizeof *arm);
+        memcpy(arm->errmsg, keep, sizeof keep);
+        arm->omega = (flex_value){ -1, 1.0 };
+        arm->gravity = (flex_value){ -1, 0.0 };
+    }
+    return st;
+}
+
+flex_status flex_arm_read_reference(flex_arm *arm)
+{
+    return flex_arm_read(arm, flex_reference_arm, strlen(flex_reference_arm), "reference.arm");
+}
+
+void flex_axis_rotation(int axis, double angle, double r[9])
+{
+    double c = cos(angle), s = sin(angle);
+    int a = axis, b = (axis + 1) % 3, d = (axis + 2) % 3;
+    for (int i = 0; i < 9; i++) r[i] = 0;
+    r[a + 3 * a] = 1;
+    r[b + 3 * b] = c;
+    r[d + 3 * d] = c;
+    r[d + 3 * b] = s;    /* column b (axis b) turns toward d */
+    r[b + 3 * d] = -s;
+}

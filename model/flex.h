@@ -1,0 +1,163 @@
+/* flex.h: forward model of a lumped flexible serial arm (massless flexible links, lumped
+ * bodies, rotor inertias), linearized about a configuration: M q'' + K q = B tau, condensed to
+ * the coordinates that carry inertia, and its modes. Follows ../shared/docs/model-notes.md.
+ *
+ * Conventions, said once: angles in radians; matrices column-major (LAPACK order), element
+ * (i,j) of an n-row matrix at [i + j*n]; all quantities in the arm's own (normalized) units. */
+#ifndef FLEX_H
+#define FLEX_H
+
+#include <stddef.h>
+
+/* Status codes: 0 success, negative failure. */
+typedef enum {
+    FLEX_OK = 0,          /* success */
+    FLEX_EINVAL = -1,     /* bad argument (programmer error or out-of-range index) */
+    FLEX_ENOMEM = -2,     /* allocation failed */
+    FLEX_EPARAM = -3,     /* unknown parameter name */
+    FLEX_EVALUE = -4,     /* non-physical or non-finite value */
+    FLEX_ESYNTAX = -5,    /* malformed arm description */
+    FLEX_ELAPACK = -6,    /* a LAPACK routine failed (message names it) */
+    FLEX_ELOCK = -7,      /* lock names a joint the arm does not have */
+    FLEX_ELIMIT = -8      /* arm exceeds FLEX_MAX_COORDS / FLEX_MAX_BODIES */
+} flex_status;
+
+const char *flex_strerror(flex_status st);
+
+enum {
+    FLEX_MAX_COORDS = 64,   /* generalized coordinates per arm */
+    FLEX_MAX_BODIES = 16,   /* lumped bodies per arm */
+    FLEX_MAX_JOINTS = 16,   /* joints per arm (lock masks are bit sets) */
+    FLEX_ERRLEN = 256       /* size of error message buffers */
+};
+
+/* Mode family: tangential (out of the arm's plane) or radial (in it). */
+typedef enum { FLEX_FAM_T = 't', FLEX_FAM_R = 'r' } flex_family;
+
+/* ---------------------------------------------------------------- arm description */
+
+/* An arm: a chain of elements and the named parameters their fields refer to. */
+typedef struct flex_arm_s flex_arm;
+
+/* An empty arm. NULL on allocation failure. */
+flex_arm *flex_arm_new(void);
+/* NULL-safe. */
+void flex_arm_free(flex_arm *arm);
+
+/* Read a description (docs/arm-format.md) from text[0..len) into an empty arm. `source` names
+ * the text in messages ("arms/reference.arm"). On failure the message "source:line: what" is
+ * left in flex_arm_errmsg and the arm stays empty. */
+flex_status flex_arm_read(flex_arm *arm, const char *text, size_t len, const char *source);
+/* The built-in reference arm of the paper, Table 1 values (the text of arms/reference.arm). */
+flex_status flex_arm_read_reference(flex_arm *arm);
+/* The text of the built-in reference arm (static storage). */
+const char *flex_reference_text(void);
+
+/* Text of the last error on this arm (never NULL; empty if none). Valid until the next call. */
+const char *flex_arm_errmsg(const flex_arm *arm);
+
+/* Named parameters. Set checks the value against every field that refers to it
+ * (FLEX_EVALUE with a message for a negative stiffness, mass, length...). */
+flex_status flex_arm_set(flex_arm *arm, const char *name, double value);
+flex_status flex_arm_get(const flex_arm *arm, const char *name, double *value);
+int flex_arm_nparams(const flex_arm *arm);
+/* Name of parameter i (0 <= i < nparams), owned by the arm. NULL if out of range. */
+const char *flex_arm_param_name(const flex_arm *arm, int i);
+/* Index of a named parameter, -1 if none. */
+int flex_arm_param_index(const flex_arm *arm, const char *name);
+/* Value by index (for fits that set parameters many times). Same checks as flex_arm_set. */
+flex_status flex_arm_set_index(flex_arm *arm, int i, double value);
+double flex_arm_param_value(const flex_arm *arm, int i);
+
+/* Structure. */
+int flex_arm_njoints(const flex_arm *arm);
+int flex_arm_ncoords(const flex_arm *arm);
+int flex_arm_nbodies(const flex_arm *arm);
+/* Coordinate names ("th1", "vy2", "th2_rotor"...) and body names, owned by the arm. */
+const char *flex_arm_coord_name(const flex_arm *arm, int i);
+int flex_arm_coord_index(const flex_arm *arm, const char *name);
+const char *flex_arm_body_name(const flex_arm *arm, int b);
+int flex_arm_body_index(const flex_arm *arm, const char *name);
+/* Coordinate a torque on joint j (1-based) acts on: the rotor side of a compliant gear. */
+int flex_arm_joint_input(const flex_arm *arm, int joint);
+/* rad/s per model frequency unit (the description's `omega`, 1 if not given). */
+double flex_arm_omega(const flex_arm *arm);
+
+/* ---------------------------------------------------------------- evaluation */
+
+/* Workspace for evaluations of one arm. Everything an evaluation needs is allocated here, so
+ * flex_eval does no allocation. The arm must outlive the workspace; its parameter values may
+ * change between evaluations, its structure may not. */
+typedef struct flex_ws_s flex_ws;
+
+flex_ws *flex_ws_new(const flex_arm *arm);
+void flex_ws_free(flex_ws *ws);          /* NULL-safe */
+const char *flex_ws_errmsg(const flex_ws *ws);
+
+/* Joints to lock, as a bit set: bit j-1 locks joint j (its rotor coordinate is removed). */
+flex_status flex_ws_set_locks(flex_ws *ws, unsigned lock_mask);
+
+/* What flex_eval computes besides frequencies. */
+enum {
+    FLEX_WANT_SHAPES = 1   /* mode shapes (reduced and full coordinates) */
+};
+
+/* Evaluate at joint angles theta[njoints] (radians), zero deflection: kinematics, M and K,
+ * condensation, eigenproblem. Results stay in the workspace until the next call. */
+flex_status flex_eval(flex_ws *ws, const double *theta, unsigned want);
+
+/* Results of the last flex_eval. */
+int flex_nmodes(const flex_ws *ws);            /* = reduced dimension */
+/* Eigenvalues lambda = omega^2, ascending (length nmodes); exact 0 for rigid modes. */
+const double *flex_eigenvalues(const flex_ws *ws);
+/* Signed frequency per mode: sqrt(lambda), 0 rigid, -sqrt(-lambda) unstable (a growth rate). */
+double flex_freq(const flex_ws *ws, int mode);
+flex_family flex_mode_family(const flex_ws *ws, int mode);
+/* Tangential share of the mode's kinetic energy, in [0,1] (1 for a rigid mode only when it
+ * moves out of plane). Only after FLEX_WANT_SHAPES; otherwise the family's 0 or 1. */
+double flex_mode_tshare(const flex_ws *ws, int mode);
+/* Mass-normalized shape of a mode in full coordinates (length ncoords; locked coordinates 0).
+ * Only after FLEX_WANT_SHAPES; NULL otherwise. Points into the workspace. */
+const double *flex_mode_shape(const flex_ws *ws, int mode);
+
+/* Linearized matrices of the last evaluation, full coordinates (ncoords x ncoords, locked
+ * coordinates included: their rows and columns are what they would be if free). */
+const double *flex_mass_matrix(const flex_ws *ws);
+const double *flex_stiffness_matrix(const flex_ws *ws);
+/* Reduced model: Ma and Kc (nmodes x nmodes) and the map T (ncoords x nmodes) with q = T a,
+ * all with leading dimension ncoords. Reduced coordinates are numbered block by block, not in
+ * mode order. Only after FLEX_WANT_SHAPES; NULL otherwise. */
+const double *flex_reduced_mass(const flex_ws *ws);
+const double *flex_reduced_stiffness(const flex_ws *ws);
+const double *flex_reduction_map(const flex_ws *ws);
+
+/* ---------------------------------------------------------------- kinematics */
+
+/* Position (3) and orientation (3x3 column-major, body axes as columns) of body b in the base
+ * frame at angles theta and deflections q[ncoords] (joint entries of q ignored; NULL = none),
+ * by the exact product of transforms (paper eqs 5-8, flexible transform of the notes). */
+flex_status flex_body_pose(const flex_arm *arm, const double *theta, const double *q, int b,
+                           double pos[3], double rot[9]);
+
+/* Jacobians of body b at the last evaluation: translational Jv (3 x ncoords) and angular
+ * Jw (3 x ncoords), column-major. */
+flex_status flex_body_jacobian(const flex_ws *ws, int b, double *jv, double *jw);
+
+/* ---------------------------------------------------------------- mode tracking */
+
+/* Follows modes along an ordered sweep of configurations: each mode gets the track id of the
+ * previous configuration's mode it resembles most (MAC weighted by M, optimal assignment), so
+ * crossing branches keep their ids. New modes (more than before) get fresh ids. */
+typedef struct flex_tracker_s flex_tracker;
+
+flex_tracker *flex_tracker_new(int ncoords);
+void flex_tracker_free(flex_tracker *t);     /* NULL-safe */
+/* Forget the previous configuration (the next step numbers modes 1..n by frequency). */
+void flex_tracker_reset(flex_tracker *t);
+/* After flex_eval(ws, ..., FLEX_WANT_SHAPES): track id (>= 1) of each mode into ids[nmodes]. */
+flex_status flex_tracker_step(flex_tracker *t, const flex_ws *ws, int *ids);
+
+/* Modal assurance criterion of shapes a and b (length n) weighted by M (n x n); in [0,1]. */
+double flex_mac(int n, const double *mass, const double *a, const double *b);
+
+#endif
