@@ -10,6 +10,8 @@
 #include <string.h>
 
 enum { MAX_LINE = 4 * CSVR_MAX_FIELD };
+/* strict: a stray quote inside a field, or an open quote at the end, is an error */
+#define CSV_OPTIONS (CSV_STRICT | CSV_STRICT_FINI | CSV_APPEND_NULL)
 
 struct csvr_s {
     FILE *fp;
@@ -86,7 +88,7 @@ csvr *csvr_open(const char *path, char *err, size_t errlen)
         free(r);
         return NULL;
     }
-    csv_init(&r->parser, CSV_APPEND_NULL);
+    csv_init(&r->parser, CSV_OPTIONS);
     r->first = 1;
     return r;
 }
@@ -105,7 +107,7 @@ int csvr_rewind(csvr *r)
 {
     if (!r->own_fp || fseek(r->fp, 0, SEEK_SET) != 0) return -1;
     csv_free(&r->parser);
-    csv_init(&r->parser, CSV_APPEND_NULL);
+    csv_init(&r->parser, CSV_OPTIONS);
     r->lineno = r->row_start = r->nfields = r->ready = r->eof = 0;
     r->first = 1;
     clearerr(r->fp);
@@ -138,9 +140,8 @@ int csvr_next(csvr *r)
         if (got < 0) { r->lineno++; r->row_start = r->lineno; return fail(r, "line longer than %d bytes", MAX_LINE); }
         if (got == 0) {
             r->eof = 1;
-            if (csv_fini(&r->parser, on_field, on_row, r) != 0)
-                return fail(r, "%s", csv_strerror(csv_error(&r->parser)));
-            if (r->row_start && !r->ready) return fail(r, "unterminated quoted field");
+            if (csv_fini(&r->parser, on_field, on_row, r) != 0 || (r->row_start && !r->ready))
+                return fail(r, "unterminated quoted field");
             break;
         }
         r->lineno++;
@@ -157,7 +158,7 @@ int csvr_next(csvr *r)
             r->row_start = r->lineno;
         }
         if (csv_parse(&r->parser, s, len, on_field, on_row, r) != len)
-            return fail(r, "%s", csv_strerror(csv_error(&r->parser)));
+            return fail(r, "malformed quoting (%s)", csv_strerror(csv_error(&r->parser)));
         if (r->too_many) return fail(r, "more than %d fields", CSVR_MAX_FIELDS);
         if (r->too_long) return fail(r, "field longer than %d bytes", CSVR_MAX_FIELD);
         if (!r->ready && r->row_start && r->lineno - r->row_start > 1000)

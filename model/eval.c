@@ -25,6 +25,7 @@ struct flex_ws_s {
     const flex_arm *arm;
     int n, nb;                 /* coordinates, bodies */
     unsigned locks;
+    char *locked;              /* per coordinate: removed by a lock */
     char errmsg[FLEX_ERRLEN];
 
     /* kinematics at the configuration */
@@ -84,7 +85,7 @@ flex_ws *flex_ws_new(const flex_arm *arm)
                 + 12 * nn + (size_t)ws->lwork;           /* scratch */
     double *d = calloc(nd, sizeof *d);
     int *iv = calloc(7 * (size_t)n + (size_t)nb + 2, sizeof *iv);
-    char *fam = calloc((size_t)n + 1, 1);
+    char *fam = calloc(2 * (size_t)n + 1, 1);
     if (!d || !iv || !fam) { free(d); free(iv); free(fam); free(ws); return NULL; }
 #define TAKE(p, cnt) (p = d, d += (cnt))
     TAKE(ws->u, 3 * (size_t)n); TAKE(ws->o, 3 * (size_t)n);
@@ -102,6 +103,7 @@ flex_ws *flex_ws_new(const flex_arm *arm)
     ws->order = iv + 3 * n + 1; ws->ord = iv + 4 * n + 1; ws->piv = iv + 5 * n + 1;
     ws->bcoords = iv + 7 * n + 2;
     ws->family = fam;
+    ws->locked = fam + n;
     return ws;
 }
 
@@ -120,6 +122,9 @@ flex_status flex_ws_set_locks(flex_ws *ws, unsigned lock_mask)
     if (nj < (int)(8 * sizeof lock_mask) && (lock_mask >> nj) != 0)
         return ws_fail(ws, FLEX_ELOCK, "lock: the arm has %d joints", nj);
     ws->locks = lock_mask;
+    memset(ws->locked, 0, (size_t)ws->n);
+    for (int j = 0; j < nj; j++)
+        if (lock_mask >> j & 1u) ws->locked[flex_arm_joint_input(ws->arm, j + 1)] = 1;
     return FLEX_OK;
 }
 
@@ -365,16 +370,12 @@ static int find_root(int *parent, int i)
  * radial families of the reference arm, locked or decoupled parts of any arm). */
 static void split_blocks(flex_ws *ws)
 {
-    const flex_arm *arm = ws->arm;
     int n = ws->n;
     int *parent = ws->ord, *active = ws->piv;   /* scratch until reduction */
     double mmax = 0, kmax = 0;
     ws->nactive = 0;
     for (int c = 0; c < n; c++) {
-        int locked = 0;
-        for (int j = 0; j < arm->njoints; j++)
-            if ((ws->locks >> j & 1u) && flex_arm_joint_input(arm, j + 1) == c) locked = 1;
-        if (!locked) active[ws->nactive++] = c;
+        if (!ws->locked[c]) active[ws->nactive++] = c;
         parent[c] = c;
         mmax = fmax(mmax, fabs(ws->mass[c + n * c]));
         kmax = fmax(kmax, fabs(ws->stiff[c + n * c]));
@@ -509,8 +510,8 @@ static flex_status reduce_block(flex_ws *ws, int k, double mtol, unsigned want, 
     double *q = ws->q;
     memset(q, 0, (size_t)nbk * (size_t)nbk * sizeof *q);
     for (int i = 0; i < nbk; i++) q[i + nbk * i] = 1;
+    double *x = ws->tmp;   /* X stays here until Kt is formed */
     if (nbb > 0) {
-        double *x = ws->tmp;
         for (int j = 0; j < nbb; j++)
             for (int i = 0; i < r; i++) x[i + r * j] = mu[(r + j) + nu * i];
         flex_status st = lapack_check(ws, LAPACKE_dtrtrs_work(LAPACK_COL_MAJOR, 'L', 'T', 'N', r, nbb,
@@ -519,12 +520,22 @@ static flex_status reduce_block(flex_ws *ws, int k, double mtol, unsigned want, 
         for (int j = 0; j < nbb; j++)
             for (int i = 0; i < r; i++) q[i + nbk * (r + j)] = -x[i + r * j];
     }
-    /* Kt = Q^T K_loc Q */
-    double *kl = ws->kl, *kt = ws->kt, *tmp = ws->tmp;
+    /* Kt = Q^T K_loc Q, using Q's shape: only the B columns and rows change */
+    double *kt = ws->kt;
     for (int j = 0; j < nbk; j++)
-        for (int i = 0; i < nbk; i++) kl[i + nbk * j] = ws->stiff[ord[i] + n * ord[j]];
-    mul_nn(nbk, nbk, nbk, kl, nbk, q, nbk, tmp, nbk);
-    mul_tn(nbk, nbk, nbk, q, nbk, tmp, nbk, kt, nbk);
+        for (int i = 0; i < nbk; i++) kt[i + nbk * j] = ws->stiff[ord[i] + n * ord[j]];
+    for (int b = 0; b < nbb; b++)          /* columns: K[:,B] - K[:,A] X */
+        for (int i = 0; i < nbk; i++) {
+            double s = 0;
+            for (int l = 0; l < r; l++) s += kt[i + nbk * l] * x[l + r * b];
+            kt[i + nbk * (r + b)] -= s;
+        }
+    for (int j = 0; j < nbk; j++)          /* rows: (KQ)[B,:] - X^T (KQ)[A,:] */
+        for (int b = 0; b < nbb; b++) {
+            double s = 0;
+            for (int l = 0; l < r; l++) s += x[l + r * b] * kt[l + nbk * j];
+            kt[(r + b) + nbk * j] -= s;
+        }
 
     /* condense c: Kc = Kaa - Kac Kcc^+ Kca, map T = Q [I; -Kcc^+ Kca] */
     double *kc = ws->kc, *y = ws->y, *tl = ws->tl;
@@ -545,17 +556,17 @@ static flex_status reduce_block(flex_ws *ws, int k, double mtol, unsigned want, 
                 kc[i + r * j] -= s;
             }
     }
-    for (int j = 0; j < r; j++)
-        for (int i = 0; i < nbk; i++) {
-            double s = q[i + nbk * j];
-            for (int l = 0; l < nc; l++) s -= q[i + nbk * (r + l)] * y[l + nc * j];
-            tl[i + nbk * j] = s;
-        }
-
     /* the class of the kept coordinates decides the family unless they mix */
     int cls = 0;
     for (int i = 0; i < r; i++) cls |= coord_class(ws, ord[i]);
     int need_vectors = (want & FLEX_WANT_SHAPES) || cls == CLASS_MIXED;
+    if (need_vectors)
+        for (int j = 0; j < r; j++)
+            for (int i = 0; i < nbk; i++) {
+                double s = q[i + nbk * j];
+                for (int l = 0; l < nc; l++) s -= q[i + nbk * (r + l)] * y[l + nc * j];
+                tl[i + nbk * j] = s;
+            }
 
     if (want & FLEX_WANT_SHAPES) {   /* reduced model, block diagonal */
         int off = *red_off;
