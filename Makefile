@@ -16,7 +16,7 @@ DEBS     := build-essential liblapacke-dev liblapack-dev libblas-dev libcsv-dev 
 # Sanitizer build: `make sanitize` builds into build-san and runs the tests there.
 SAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 
-MODEL_SRC := model/arm.c model/eval.c model/kin.c model/track.c
+MODEL_SRC := model/arm.c model/eval.c model/kin.c model/track.c model/assign.c
 IDENT_SRC := ident/cli.c ident/csvread.c ident/cmd_freq.c ident/cmd_kin.c
 MODEL_OBJ := $(MODEL_SRC:%.c=$(BUILD)/%.o) $(BUILD)/reference_arm.o
 IDENT_OBJ := $(IDENT_SRC:%.c=$(BUILD)/%.o)

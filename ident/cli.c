@@ -180,11 +180,11 @@ int cli_parse_locks(const char *s, int njoints, unsigned *mask, char *err, size_
         errno = 0;
         long j = strtol(p, &end, 10);
         if (end == p || errno || (*end && *end != ' ' && *end != ',' && *end != '\r')) {
-            snprintf(err, errlen, "lock \"%s\": joint numbers separated by commas or spaces", s);
+            snprintf(err, errlen, "\"%s\": expected joint numbers separated by commas or spaces", s);
             return -1;
         }
         if (j < 1 || j > njoints) {
-            snprintf(err, errlen, "lock \"%s\": joint %ld does not exist (the arm has joints 1-%d)", s, j, njoints);
+            snprintf(err, errlen, "\"%s\": joint %ld does not exist (the arm has joints 1-%d)", s, j, njoints);
             return -1;
         }
         *mask |= 1u << (j - 1);

@@ -140,7 +140,7 @@ static int run_configs_file(freq_run *r)
                                    csvr_line(in), j + 1, csvr_field(in, col[j]));
             if (rc == EXIT_OK && clock >= 0
                 && cli_parse_locks(csvr_field(in, clock), r->njoints, &locks, err, sizeof err))
-                rc = cli_error("%s:%d: %s", csvr_path(in), csvr_line(in), err);
+                rc = cli_error("%s:%d: lock %s", csvr_path(in), csvr_line(in), err);
             if (rc == EXIT_OK && pass == 1) rc = run_config(r, id, deg, locks);
             nrows++;
         }

@@ -28,6 +28,9 @@ struct csvr_s {
     char *field[CSVR_MAX_FIELDS];
     size_t cap[CSVR_MAX_FIELDS];
     int too_many, too_long;
+    char comments[4096];         /* `#` lines before the first row, joined by newlines */
+    size_t ncomments;
+    int ncomment_lines;          /* leading comment lines seen */
     char err[512];
 };
 
@@ -108,7 +111,9 @@ int csvr_rewind(csvr *r)
     if (!r->own_fp || fseek(r->fp, 0, SEEK_SET) != 0) return -1;
     csv_free(&r->parser);
     csv_init(&r->parser, CSV_OPTIONS);
-    r->lineno = r->row_start = r->nfields = r->ready = r->eof = 0;
+    r->lineno = r->row_start = r->nfields = r->ready = r->eof = r->ncomment_lines = 0;
+    r->ncomments = 0;
+    r->comments[0] = '\0';
     r->first = 1;
     clearerr(r->fp);
     return 0;
@@ -154,6 +159,17 @@ int csvr_next(csvr *r)
         if (!r->row_start) {   /* between rows: skip comments and blank lines */
             size_t k = 0;
             while (k < len && (s[k] == ' ' || s[k] == '\t')) k++;
+            if (k < len && s[k] == '#' && r->lineno == r->ncomment_lines + 1) {
+                r->ncomment_lines++;
+                size_t n = len - k;
+                while (n && (s[k + n - 1] == '\n' || s[k + n - 1] == '\r')) n--;
+                if (r->ncomments + n + 2 < sizeof r->comments) {
+                    memcpy(r->comments + r->ncomments, s + k, n);
+                    r->ncomments += n;
+                    r->comments[r->ncomments++] = '\n';
+                    r->comments[r->ncomments] = '\0';
+                }
+            }
             if (k == len || s[k] == '#' || s[k] == '\n' || s[k] == '\r') continue;
             r->row_start = r->lineno;
         }
@@ -175,6 +191,7 @@ const char *csvr_field(const csvr *r, int i) { return i >= 0 && i < r->nfields ?
 int csvr_line(const csvr *r) { return r->row_line; }
 const char *csvr_path(const csvr *r) { return r->path; }
 const char *csvr_error(const csvr *r) { return r->err; }
+const char *csvr_comments(const csvr *r) { return r->comments; }
 
 int csvr_column(const csvr *r, const char *name)
 {

@@ -27,6 +27,8 @@ const char *csvr_field(const csvr *r, int i);
 int csvr_line(const csvr *r);
 const char *csvr_path(const csvr *r);
 const char *csvr_error(const csvr *r);
+/* The `#` comment lines at the top of the file (provenance), newline-joined; "" if none. */
+const char *csvr_comments(const csvr *r);
 
 /* Column of a header name in the current row, -1 if absent. */
 int csvr_column(const csvr *r, const char *name);

@@ -95,6 +95,13 @@ flex_arm *flex_arm_new(void)
 
 void flex_arm_free(flex_arm *arm) { free(arm); }
 
+flex_arm *flex_arm_copy(const flex_arm *arm)
+{
+    flex_arm *c = malloc(sizeof *c);
+    if (c) memcpy(c, arm, sizeof *c);   /* the arm is one flat block */
+    return c;
+}
+
 const char *flex_arm_errmsg(const flex_arm *arm) { return arm ? arm->errmsg : "no arm"; }
 
 static flex_status fail(flex_arm *arm, flex_status st, const char *fmt, ...)
@@ -188,10 +195,8 @@ flex_status flex_arm_set_index(flex_arm *arm, int i, double value)
     if (i < 0 || i >= arm->nparams) return fail(arm, FLEX_EINVAL, "parameter index %d out of range", i);
     double old = arm->param_value[i];
     arm->param_value[i] = value;
-    char what[FLEX_NAMELEN + 16];
-    snprintf(what, sizeof what, "%s=%g", arm->param_name[i], value);
-    flex_status st = isfinite(value) ? check_all(arm, what)
-                                     : fail(arm, FLEX_EVALUE, "%s: not a finite number", what);
+    flex_status st = isfinite(value) ? check_all(arm, arm->source)
+                                     : fail(arm, FLEX_EVALUE, "%s=%g: not a finite number", arm->param_name[i], value);
     if (st) arm->param_value[i] = old;   /* the arm stays physical */
     return st;
 }
@@ -494,6 +499,7 @@ flex_status flex_arm_read(flex_arm *arm, const char *text, size_t len, const cha
     if (!st && arm->njoints == 0) st = fail(arm, FLEX_ESYNTAX, "%s: the arm has no joint", source);
     if (!st && arm->nbodies == 0) st = fail(arm, FLEX_ESYNTAX, "%s: the arm has no body", source);
     if (!st) st = check_all(arm, source);
+    if (!st) snprintf(arm->source, sizeof arm->source, "%s", source);
     if (st) {
         char keep[FLEX_ERRLEN];
         memcpy(keep, arm->errmsg, sizeof keep);

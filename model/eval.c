@@ -25,6 +25,7 @@ struct flex_ws_s {
     const flex_arm *arm;
     int n, nb;                 /* coordinates, bodies */
     unsigned locks;
+    double theta[FLEX_MAX_JOINTS];   /* configuration of the last evaluation */
     char *locked;              /* per coordinate: removed by a lock */
     char errmsg[FLEX_ERRLEN];
 
@@ -259,11 +260,10 @@ static void body_jacobians(flex_ws *ws)
 }
 
 /* M = sum rotor J e e^T + sum_b m Jv^T Jv + Jw^T (R I R^T) Jw (notes section 2). */
-static void mass_matrix(flex_ws *ws)
+static void mass_matrix(const flex_ws *ws, double *mm)
 {
     const flex_arm *arm = ws->arm;
     int n = ws->n;
-    double *mm = ws->mass;
     memset(mm, 0, (size_t)n * (size_t)n * sizeof *mm);
     for (int j = 0; j < arm->njoints; j++) {
         int c = flex_arm_joint_input(arm, j + 1);
@@ -304,11 +304,10 @@ static void mass_matrix(flex_ws *ws)
 
 /* K: cantilever blocks of each link with the notes' signs, gear springs, and the gravity
  * Hessian g d2(sum m z)/dq dq (notes section 8; transforms linear in each coordinate). */
-static void stiffness_matrix(flex_ws *ws)
+static void stiffness_matrix(const flex_ws *ws, double *kk)
 {
     const flex_arm *arm = ws->arm;
     int n = ws->n;
-    double *kk = ws->stiff;
     memset(kk, 0, (size_t)n * (size_t)n * sizeof *kk);
     for (int ei = 0; ei < arm->nelems; ei++) {
         const flex_elem *e = &arm->elem[ei];
@@ -619,10 +618,11 @@ flex_status flex_eval(flex_ws *ws, const double *theta, unsigned want)
     const flex_arm *arm = ws->arm;
     for (int j = 0; j < arm->njoints; j++)
         if (!isfinite(theta[j])) return ws_fail(ws, FLEX_EVALUE, "joint %d angle is not finite", j + 1);
+    memcpy(ws->theta, theta, (size_t)arm->njoints * sizeof *theta);
     chain_frames(ws, theta);
     body_jacobians(ws);
-    mass_matrix(ws);
-    stiffness_matrix(ws);
+    mass_matrix(ws, ws->mass);
+    stiffness_matrix(ws, ws->stiff);
     split_blocks(ws);
 
     int n = ws->n;
@@ -658,6 +658,51 @@ flex_status flex_eval(flex_ws *ws, const double *theta, unsigned want)
     }
     for (int m = 0; m < ws->nmodes; m++) ws->lambda_sorted[m] = ws->lambda[ws->order[m]];
     ws->have_shapes = (want & FLEX_WANT_SHAPES) != 0;
+    return FLEX_OK;
+}
+
+/* ---------------------------------------------------------------- sensitivities */
+
+flex_status flex_eigen_sensitivity(flex_ws *ws, flex_arm *arm, int param, double *dlambda)
+{
+    if (!ws || arm != ws->arm || param < 0 || param >= arm->nparams || !dlambda)
+        return FLEX_EINVAL;
+    if (!ws->have_shapes) return ws_fail(ws, FLEX_EINVAL, "sensitivities need an evaluation with shapes");
+    int n = ws->n;
+    size_t nn = (size_t)n * (size_t)n;
+    double *dm = ws->q, *dk = ws->kt, *mp = ws->kl, *kp = ws->tmp;   /* free after the eval */
+    double p0 = arm->param_value[param], h = 1e-6 * fmax(fabs(p0), 1e-3);
+    /* central difference of the assembly (no eigensolves): exact for linear parameters */
+    arm->param_value[param] = p0 + h;
+    chain_frames(ws, ws->theta);
+    body_jacobians(ws);
+    mass_matrix(ws, mp);
+    stiffness_matrix(ws, kp);
+    arm->param_value[param] = p0 - h;
+    chain_frames(ws, ws->theta);
+    body_jacobians(ws);
+    mass_matrix(ws, dm);
+    stiffness_matrix(ws, dk);
+    arm->param_value[param] = p0;
+    for (size_t i = 0; i < nn; i++) {
+        dm[i] = (mp[i] - dm[i]) / (2 * h);
+        dk[i] = (kp[i] - dk[i]) / (2 * h);
+    }
+    chain_frames(ws, ws->theta);   /* the workspace describes the evaluation again */
+    body_jacobians(ws);
+    for (int m = 0; m < ws->nmodes; m++) {
+        double lam = ws->lambda_sorted[m];
+        const double *phi = flex_mode_shape(ws, m);
+        double s = 0;
+        if (lam != 0)
+            for (int j = 0; j < n; j++) {
+                if (phi[j] == 0) continue;
+                double col = 0;
+                for (int i = 0; i < n; i++) col += (dk[i + n * j] - lam * dm[i + n * j]) * phi[i];
+                s += col * phi[j];
+            }
+        dlambda[m] = s;
+    }
     return FLEX_OK;
 }
 

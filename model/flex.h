@@ -28,7 +28,8 @@ enum {
     FLEX_MAX_COORDS = 64,   /* generalized coordinates per arm */
     FLEX_MAX_BODIES = 16,   /* lumped bodies per arm */
     FLEX_MAX_JOINTS = 16,   /* joints per arm (lock masks are bit sets) */
-    FLEX_ERRLEN = 256       /* size of error message buffers */
+    FLEX_ERRLEN = 256,      /* size of error message buffers */
+    FLEX_ASSIGN_MAX = 256   /* columns of an assignment problem */
 };
 
 /* Mode family: tangential (out of the arm's plane) or radial (in it). */
@@ -43,6 +44,8 @@ typedef struct flex_arm_s flex_arm;
 flex_arm *flex_arm_new(void);
 /* NULL-safe. */
 void flex_arm_free(flex_arm *arm);
+/* An independent copy (for another thread). NULL on allocation failure. */
+flex_arm *flex_arm_copy(const flex_arm *arm);
 
 /* Read a description (docs/arm-format.md) from text[0..len) into an empty arm. `source` names
  * the text in messages ("arms/reference.arm"). On failure the message "source:line: what" is
@@ -131,6 +134,14 @@ const double *flex_reduced_mass(const flex_ws *ws);
 const double *flex_reduced_stiffness(const flex_ws *ws);
 const double *flex_reduction_map(const flex_ws *ws);
 
+/* Derivatives of the eigenvalues of the last evaluation (made with FLEX_WANT_SHAPES) with
+ * respect to parameter `param`: dlambda[m] = phi_m^T (dK/dp - lambda_m dM/dp) phi_m, the
+ * first-order perturbation of a simple eigenvalue with mass-normalized full shapes. dM/dp and
+ * dK/dp come from a central difference of the assembly only (no eigensolves), which is exact up
+ * to roundoff for parameters that enter linearly (stiffnesses, masses, inertias, gravity).
+ * `arm` must be the workspace's arm; the parameter is left as it was. Rigid modes get 0. */
+flex_status flex_eigen_sensitivity(flex_ws *ws, flex_arm *arm, int param, double *dlambda);
+
 /* ---------------------------------------------------------------- kinematics */
 
 /* Position (3) and orientation (3x3 column-major, body axes as columns) of body b in the base
@@ -156,6 +167,10 @@ void flex_tracker_free(flex_tracker *t);     /* NULL-safe */
 void flex_tracker_reset(flex_tracker *t);
 /* After flex_eval(ws, ..., FLEX_WANT_SHAPES): track id (>= 1) of each mode into ids[nmodes]. */
 flex_status flex_tracker_step(flex_tracker *t, const flex_ws *ws, int *ids);
+
+/* Minimum-cost assignment of nr rows to distinct columns of the nr x nc cost matrix (row-major,
+ * finite entries, nr <= nc <= FLEX_ASSIGN_MAX): col_of[i] is the column of row i. Exact. */
+flex_status flex_assign(int nr, int nc, const double *cost, int *col_of);
 
 /* Modal assurance criterion of shapes a and b (length n) weighted by M (n x n); in [0,1]. */
 double flex_mac(int n, const double *mass, const double *a, const double *b);

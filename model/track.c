@@ -1,6 +1,6 @@
 /* track.c: mode tracking along a sweep (model-notes section 5): modes are matched to those of
  * the previous configuration by shape (mass-weighted MAC) with an optimal assignment
- * (Hungarian method, O(n^3) on a few dozen modes), not by their rank in frequency. */
+ * (flex_assign), not by their rank in frequency. */
 #include "flex.h"
 
 #include <math.h>
@@ -12,7 +12,7 @@ struct flex_tracker_s {
     int nprev, next_id;
     int *prev_id;            /* FLEX_MAX_COORDS */
     double *prev_shape;      /* n x FLEX_MAX_COORDS */
-    double *cost;            /* (FLEX_MAX_COORDS+1)^2 */
+    double *cost;            /* FLEX_MAX_COORDS^2 */
 };
 
 flex_tracker *flex_tracker_new(int ncoords)
@@ -23,7 +23,7 @@ flex_tracker *flex_tracker_new(int ncoords)
     t->n = ncoords;
     t->prev_id = calloc(FLEX_MAX_COORDS, sizeof *t->prev_id);
     t->prev_shape = calloc((size_t)ncoords * FLEX_MAX_COORDS, sizeof *t->prev_shape);
-    t->cost = calloc((FLEX_MAX_COORDS + 1) * (FLEX_MAX_COORDS + 1), sizeof *t->cost);
+    t->cost = calloc(FLEX_MAX_COORDS * FLEX_MAX_COORDS, sizeof *t->cost);
     if (!t->prev_id || !t->prev_shape || !t->cost) { flex_tracker_free(t); return NULL; }
     return t;
 }
@@ -52,59 +52,27 @@ double flex_mac(int n, const double *mass, const double *a, const double *b)
     return aa > 0 && bb > 0 ? ab * ab / (aa * bb) : 0;
 }
 
-/* Minimum-cost assignment of rows to columns of the square cost matrix c (size m, row-major,
- * 1-based with a spare row and column 0): the potentials method. col_of[i] = column of row i. */
-static void assign_min_cost(int m, const double *c, int *col_of)
-{
-    double u[FLEX_MAX_COORDS + 1] = { 0 }, v[FLEX_MAX_COORDS + 1] = { 0 }, minv[FLEX_MAX_COORDS + 1];
-    int row_of[FLEX_MAX_COORDS + 1] = { 0 }, way[FLEX_MAX_COORDS + 1] = { 0 };
-    char used[FLEX_MAX_COORDS + 1];
-    for (int i = 1; i <= m; i++) {
-        row_of[0] = i;
-        int j0 = 0;
-        for (int j = 0; j <= m; j++) { minv[j] = INFINITY; used[j] = 0; }
-        do {
-            used[j0] = 1;
-            int i0 = row_of[j0], j1 = 0;
-            double delta = INFINITY;
-            for (int j = 1; j <= m; j++) {
-                if (used[j]) continue;
-                double cur = c[i0 * (m + 1) + j] - u[i0] - v[j];
-                if (cur < minv[j]) { minv[j] = cur; way[j] = j0; }
-                if (minv[j] < delta) { delta = minv[j]; j1 = j; }
-            }
-            for (int j = 0; j <= m; j++) {
-                if (used[j]) { u[row_of[j]] += delta; v[j] -= delta; }
-                else minv[j] -= delta;
-            }
-            j0 = j1;
-        } while (row_of[j0] != 0);
-        do { int j1 = way[j0]; row_of[j0] = row_of[j1]; j0 = j1; } while (j0);
-    }
-    for (int j = 1; j <= m; j++)
-        if (row_of[j]) col_of[row_of[j]] = j;
-}
-
 flex_status flex_tracker_step(flex_tracker *t, const flex_ws *ws, int *ids)
 {
+    if (!t || !ws || !ids) return FLEX_EINVAL;
     int nm = flex_nmodes(ws), n = t->n;
     const double *mass = flex_mass_matrix(ws);
-    if (!t || !ids || nm > FLEX_MAX_COORDS) return FLEX_EINVAL;
     for (int k = 0; k < nm; k++)
         if (!flex_mode_shape(ws, k)) return FLEX_EINVAL;   /* needs FLEX_WANT_SHAPES */
     if (t->nprev == 0) {
         for (int k = 0; k < nm; k++) ids[k] = ++t->next_id;
     } else {
         /* rows: current modes, columns: previous modes; padding costs 1 (no resemblance) */
-        int m = nm > t->nprev ? nm : t->nprev, col_of[FLEX_MAX_COORDS + 1] = { 0 };
-        for (int i = 1; i <= m; i++)
-            for (int j = 1; j <= m; j++)
-                t->cost[i * (m + 1) + j] = i <= nm && j <= t->nprev
-                    ? 1 - flex_mac(n, mass, flex_mode_shape(ws, i - 1), &t->prev_shape[(size_t)n * (size_t)(j - 1)])
+        int m = nm > t->nprev ? nm : t->nprev, col_of[FLEX_MAX_COORDS];
+        for (int i = 0; i < m; i++)
+            for (int j = 0; j < m; j++)
+                t->cost[i * m + j] = i < nm && j < t->nprev
+                    ? 1 - flex_mac(n, mass, flex_mode_shape(ws, i), &t->prev_shape[(size_t)n * (size_t)j])
                     : 1;
-        assign_min_cost(m, t->cost, col_of);
-        for (int i = 1; i <= nm; i++)
-            ids[i - 1] = col_of[i] <= t->nprev ? t->prev_id[col_of[i] - 1] : ++t->next_id;
+        flex_status st = flex_assign(m, m, t->cost, col_of);
+        if (st) return st;
+        for (int i = 0; i < nm; i++)
+            ids[i] = col_of[i] < t->nprev ? t->prev_id[col_of[i]] : ++t->next_id;
     }
     for (int k = 0; k < nm; k++) {
         t->prev_id[k] = ids[k];
