@@ -658,6 +658,12 @@ flex_status flex_eval(flex_ws *ws, const double *theta, unsigned want)
     }
     for (int m = 0; m < ws->nmodes; m++) ws->lambda_sorted[m] = ws->lambda[ws->order[m]];
     ws->have_shapes = (want & FLEX_WANT_SHAPES) != 0;
+    if (ws->have_shapes)   /* blocks were stored with stride n: compact to nmodes (in place) */
+        for (int j = 0; j < red_off; j++)
+            for (int i = 0; i < red_off; i++) {
+                ws->red_mass[i + red_off * j] = ws->red_mass[i + n * j];
+                ws->red_stiff[i + red_off * j] = ws->red_stiff[i + n * j];
+            }
     return FLEX_OK;
 }
 

@@ -19,7 +19,7 @@ typedef enum {
     FLEX_ESYNTAX = -5,    /* malformed arm description */
     FLEX_ELAPACK = -6,    /* a LAPACK routine failed (message names it) */
     FLEX_ELOCK = -7,      /* lock names a joint the arm does not have */
-    FLEX_ELIMIT = -8      /* arm exceeds FLEX_MAX_COORDS / FLEX_MAX_BODIES */
+    FLEX_ELIMIT = -8      /* arm exceeds FLEX_MAX_COORDS, _BODIES or _JOINTS */
 } flex_status;
 
 const char *flex_strerror(flex_status st);
@@ -60,7 +60,8 @@ const char *flex_reference_text(void);
 const char *flex_arm_errmsg(const flex_arm *arm);
 
 /* Named parameters. Set checks the value against every field that refers to it
- * (FLEX_EVALUE with a message for a negative stiffness, mass, length...). */
+ * (FLEX_EVALUE with a message for a negative stiffness, mass, length...); a rejected value
+ * leaves the parameter as it was. */
 flex_status flex_arm_set(flex_arm *arm, const char *name, double value);
 flex_status flex_arm_get(const flex_arm *arm, const char *name, double *value);
 int flex_arm_nparams(const flex_arm *arm);
@@ -127,9 +128,9 @@ const double *flex_mode_shape(const flex_ws *ws, int mode);
  * coordinates included: their rows and columns are what they would be if free). */
 const double *flex_mass_matrix(const flex_ws *ws);
 const double *flex_stiffness_matrix(const flex_ws *ws);
-/* Reduced model: Ma and Kc (nmodes x nmodes) and the map T (ncoords x nmodes) with q = T a,
- * all with leading dimension ncoords. Reduced coordinates are numbered block by block, not in
- * mode order. Only after FLEX_WANT_SHAPES; NULL otherwise. */
+/* Reduced model: Ma and Kc (nmodes x nmodes) and the map T (ncoords x nmodes) with q = T a.
+ * Reduced coordinates are numbered block by block, not in mode order. Only after
+ * FLEX_WANT_SHAPES; NULL otherwise. */
 const double *flex_reduced_mass(const flex_ws *ws);
 const double *flex_reduced_stiffness(const flex_ws *ws);
 const double *flex_reduction_map(const flex_ws *ws);

@@ -9,7 +9,7 @@ for t in "$@"; do
     printf '%s\n' "$out"
     p=$(printf '%s\n' "$out" | sed -n 's/^\[  PASSED  \] \([0-9]*\) test.*/\1/p' | tail -1)
     f=$(printf '%s\n' "$out" | sed -n 's/^\[  FAILED  \] \([0-9]*\) test.*/\1/p' | tail -1)
-    total=$(printf '%s\n' "$out" | sed -n 's/^\[==========\] \([0-9]*\) test.* ran\..*/\1/p' | tail -1)
+    total=$(printf "%s\n" "$out" | sed -n "s/^\[==========\] \([0-9]*\) test(s) run\..*/\1/p" | tail -1)
     p=${p:-0}; f=${f:-0}
     if [ -z "$total" ] || [ $((p + f)) -ne "$total" ] || { [ "$rc" -ne 0 ] && [ "$f" -eq 0 ]; }; then
         echo "$t: did not finish (exit status $rc): counted as one failure"
