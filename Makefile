@@ -5,19 +5,25 @@ CFLAGS   ?= $(OPT) -g
 WARN     := -std=c11 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Wshadow -Wconversion \
             -Wstrict-prototypes -Wmissing-prototypes -Werror=implicit-function-declaration
 CPPFLAGS += -Imodel -Iident -MMD -MP
-LAPACK   := -llapacke -llapack -lblas
+# Reference LAPACK and BLAS, linked statically by path: single-threaded, the same whatever the
+# system's BLAS alternative points to, and no shared-library start-up cost per process.
+MULTIARCH:= $(shell gcc -dumpmachine)
+LAPACK   := /usr/lib/$(MULTIARCH)/liblapacke.a /usr/lib/$(MULTIARCH)/lapack/liblapack.a \
+            /usr/lib/$(MULTIARCH)/blas/libblas.a $(shell gcc -print-file-name=libgfortran.a) \
+            $(shell gcc -print-file-name=libquadmath.a)
 LDLIBS   := $(LAPACK) -lm
-CLI_LIBS := -lcsv $(LDLIBS)
+CLI_LIBS := -lcsv -lnlopt -lpthread $(LDLIBS)
 TEST_LIBS:= -lcmocka
 BUILD    ?= build
-DEBS     := build-essential liblapacke-dev liblapack-dev libblas-dev libcsv-dev libnlopt-dev \
-            libcmocka-dev
+DEBS     := build-essential gfortran liblapacke-dev liblapack-dev libblas-dev libcsv-dev \
+            libnlopt-dev libcmocka-dev
 
 # Sanitizer build: `make sanitize` builds into build-san and runs the tests there.
 SAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 
 MODEL_SRC := model/arm.c model/eval.c model/kin.c model/track.c model/assign.c
-IDENT_SRC := ident/cli.c ident/csvread.c ident/cmd_freq.c ident/cmd_kin.c
+IDENT_SRC := ident/cli.c ident/csvread.c ident/peaks.c ident/fit.c ident/spec.c ident/output.c \
+             ident/cmd_freq.c ident/cmd_kin.c ident/cmd_fit.c ident/cmd_simulate.c
 MODEL_OBJ := $(MODEL_SRC:%.c=$(BUILD)/%.o) $(BUILD)/reference_arm.o
 IDENT_OBJ := $(IDENT_SRC:%.c=$(BUILD)/%.o)
 TESTS     := $(BUILD)/test_model $(BUILD)/test_cli $(BUILD)/test_csvread

@@ -6,5 +6,7 @@
 int cmd_freq(int argc, char **argv);
 int cmd_sweep(int argc, char **argv);
 int cmd_kin(int argc, char **argv);
+int cmd_fit(int argc, char **argv);
+int cmd_simulate(int argc, char **argv);
 
 #endif

@@ -12,6 +12,8 @@ static const struct {
     { "freq", cmd_freq, "natural frequencies and mode families at configurations" },
     { "sweep", cmd_sweep, "frequencies along a sweep, modes tracked by shape" },
     { "kin", cmd_kin, "positions and orientations of the arm's bodies" },
+    { "fit", cmd_fit, "fit arm parameters to measured resonance peaks (NLopt)" },
+    { "simulate", cmd_simulate, "synthetic measured peaks with known truth" },
 };
 
 static void usage(FILE *to)
