@@ -26,6 +26,8 @@ IDENT_SRC := ident/cli.c ident/csvread.c ident/peaks.c ident/fit.c ident/spec.c 
              ident/cmd_freq.c ident/cmd_kin.c ident/cmd_fit.c ident/cmd_simulate.c
 MODEL_OBJ := $(MODEL_SRC:%.c=$(BUILD)/%.o) $(BUILD)/reference_arm.o
 IDENT_OBJ := $(IDENT_SRC:%.c=$(BUILD)/%.o)
+# the identification without the commands (for benchmarks and tests)
+IDENT_LIB_OBJ := $(filter-out $(BUILD)/ident/cmd_%.o,$(IDENT_OBJ))
 TESTS     := $(BUILD)/test_model $(BUILD)/test_cli $(BUILD)/test_csvread
 
 .PHONY: all test bench deps clean sanitize help
@@ -67,13 +69,16 @@ $(BUILD)/test_cli: $(BUILD)/tests/test_cli.o
 	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS)
 $(BUILD)/bench_model: $(BUILD)/bench/bench_model.o $(BUILD)/libflexmodel.a
 	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
+$(BUILD)/bench_fit: $(BUILD)/bench/bench_fit.o $(IDENT_LIB_OBJ) $(BUILD)/libflexmodel.a
+	$(CC) $(CFLAGS) -o $@ $^ $(CLI_LIBS)
 
 test: $(BUILD)/flexid $(TESTS)
 	@FLEXID=$(BUILD)/flexid sh tests/run.sh $(TESTS)
 
-bench: $(BUILD)/flexid $(BUILD)/bench_model
+bench: $(BUILD)/flexid $(BUILD)/bench_model $(BUILD)/bench_fit
 	$(BUILD)/bench_model
 	sh bench/bench_cli.sh $(BUILD)/flexid
+	$(BUILD)/bench_fit $(BUILD)/flexid
 
 sanitize:
 	$(MAKE) BUILD=build-san CFLAGS="$(SAN_FLAGS)" test

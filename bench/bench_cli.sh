@@ -12,3 +12,4 @@ end=$(date +%s.%N)
 rows=$(($(wc -l < "$dir/out.csv") - 1))
 awk -v s="$start" -v e="$end" -v r="$rows" 'BEGIN {
     t = e - s; printf "flexid freq --configs, 20000 configurations (%d output rows): %.3f s, %.0f configurations/s, %.1f us each\n", r, t, 20000 / t, t / 20000 * 1e6 }'
+
