@@ -4,7 +4,7 @@ OPT      ?= -O2
 CFLAGS   ?= $(OPT) -g
 WARN     := -std=c11 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Wshadow -Wconversion \
             -Wstrict-prototypes -Wmissing-prototypes -Werror=implicit-function-declaration
-CPPFLAGS += -Imodel -Iident -MMD -MP
+CPPFLAGS += -Imodel -Iident -I/usr/include/plplot -MMD -MP
 # Reference LAPACK and BLAS, linked statically by path: single-threaded, the same whatever the
 # system's BLAS alternative points to, and no shared-library start-up cost per process.
 MULTIARCH:= $(shell gcc -dumpmachine)
@@ -12,18 +12,20 @@ LAPACK   := /usr/lib/$(MULTIARCH)/liblapacke.a /usr/lib/$(MULTIARCH)/lapack/libl
             /usr/lib/$(MULTIARCH)/blas/libblas.a $(shell gcc -print-file-name=libgfortran.a) \
             $(shell gcc -print-file-name=libquadmath.a)
 LDLIBS   := $(LAPACK) -lm
-CLI_LIBS := -lcsv -lnlopt -lpthread $(LDLIBS)
+CLI_LIBS := -lcsv -lnlopt -lplplot -lpthread $(LDLIBS)
 TEST_LIBS:= -lcmocka
 BUILD    ?= build
 DEBS     := build-essential gfortran liblapacke-dev liblapack-dev libblas-dev libcsv-dev \
-            libnlopt-dev libcmocka-dev
+            libnlopt-dev libcmocka-dev libplplot-dev plplot-driver-cairo
 
 # Sanitizer build: `make sanitize` builds into build-san and runs the tests there.
 SAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 
-MODEL_SRC := model/arm.c model/eval.c model/kin.c model/track.c model/assign.c
+MODEL_SRC := model/arm.c model/eval.c model/kin.c model/track.c model/assign.c model/frf.c
 IDENT_SRC := ident/cli.c ident/csvread.c ident/peaks.c ident/fit.c ident/spec.c ident/output.c \
-             ident/cmd_freq.c ident/cmd_kin.c ident/cmd_fit.c ident/cmd_simulate.c
+             ident/sweep.c ident/response.c ident/plot.c \
+             ident/cmd_freq.c ident/cmd_kin.c ident/cmd_fit.c ident/cmd_simulate.c ident/cmd_bode.c \
+             ident/cmd_peaks.c
 MODEL_OBJ := $(MODEL_SRC:%.c=$(BUILD)/%.o) $(BUILD)/reference_arm.o
 IDENT_OBJ := $(IDENT_SRC:%.c=$(BUILD)/%.o)
 # the identification without the commands (for benchmarks and tests)

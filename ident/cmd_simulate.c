@@ -4,9 +4,11 @@
 #include "cli.h"
 #include "commands.h"
 #include "output.h"
+#include "response.h"
 #include "rng.h"
 
 #include <getopt.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -18,9 +20,75 @@ static const char simulate_usage[] =
     "configurations: every flexible mode of the chosen families, each frequency multiplied by\n"
     "(1 + REL * a standard normal number), with sigma = REL * freq. Angles: joint 1 uniform in\n"
     "[-180, 180] deg, the others in [-150, 150] deg, rounded to 1e-4 deg. Defaults: 8\n"
-    "configurations, seed 1, noise 0, both families. --out writes the file atomically.\n";
+    "configurations, seed 1, noise 0, both families. --out writes the file atomically.\n"
+    "\n"
+    "       flexid simulate --sweep --at TH1,TH2,TH3 --input tauJ --output NAME [--zeta Z]\n"
+    "                       [--from W0] [--to W1] [--points N] [--noise REL] [--seed S]\n"
+    "                       [--lock J,...] [--unit norm|hz|rad/s] [--out FILE]\n"
+    "\n"
+    "Writes a synthetic swept-sine response (CSV freq,magnitude,phase_deg, the input of `flexid\n"
+    "peaks`): the model's response as in `flexid bode` (zeta default 0.01, 2000 points), the\n"
+    "magnitude multiplied by (1 + REL * a standard normal number) and REL radians of normal\n"
+    "noise added to the phase.\n";
 
-enum { OPT_NCONF = 2200, OPT_SEED, OPT_NOISE, OPT_FAMILY, OPT_OUT };
+enum { OPT_NCONF = 2200, OPT_SEED, OPT_NOISE, OPT_FAMILY, OPT_OUT, OPT_SWEEP, OPT_INPUT, OPT_OUTPUT,
+       OPT_ZETA, OPT_FROM, OPT_TO, OPT_POINTS };
+
+typedef struct {
+    int sweep;
+    const char *input, *output;
+    double zeta, from, to;
+    long points;
+} sweep_args;
+
+/* --sweep: the model's response with noise, to fp. */
+static int write_sweep(FILE *fp, const flex_arm *arm, flex_ws *ws, const cli_model_opts *o, const sweep_args *sa,
+                       unsigned locks, double noise, unsigned long long seed)
+{
+    char err[1024], *end;
+    int nj = flex_arm_njoints(arm);
+    double deg[FLEX_MAX_JOINTS], th[FLEX_MAX_JOINTS];
+    long jin;
+    if (!o->at || !sa->input || !sa->output) return cli_error("simulate --sweep: --at, --input and --output are required");
+    if (cli_parse_angles(o->at, nj, deg, err, sizeof err)) return cli_error("--at %s", err);
+    if (strncmp(sa->input, "tau", 3) != 0 || (jin = strtol(sa->input + 3, &end, 10), *end) || jin < 1 || jin > nj)
+        return cli_error("--input %s: expected tau1 ... tau%d", sa->input, nj);
+    for (int j = 0; j < nj; j++) th[j] = deg[j] * (3.14159265358979323846 / 180);
+    flex_ws_set_locks(ws, locks);
+    if (flex_eval(ws, th, FLEX_WANT_SHAPES) != FLEX_OK) { cli_error("%s", flex_ws_errmsg(ws)); return EXIT_COMPUTE; }
+    double omega = flex_arm_omega(arm), w0, w1;
+    double unit = strcmp(o->unit_name, "hz") == 0 ? omega / (2 * 3.14159265358979323846)
+                  : strcmp(o->unit_name, "rad/s") == 0 ? omega : 1;
+    ident_default_band(ws, &w0, &w1);
+    if (sa->from > 0) w0 = sa->from / unit;
+    if (sa->to > 0) w1 = sa->to / unit;
+    if (!(w0 < w1)) return cli_error("simulate --sweep: --from must be below --to");
+    int n = (int)sa->points;
+    double *w = malloc(3 * (size_t)n * sizeof *w);
+    if (!w) return cli_error("out of memory");
+    double *mag = w + n, *ph = w + 2 * n;
+    ident_log_grid(w0, w1, n, w);
+    if (ident_response(ws, arm, (int)jin, sa->output, sa->zeta, n, w, mag, ph, err, sizeof err)) {
+        free(w);
+        return cli_error("--output %s", err);
+    }
+    uint64_t state = seed;
+    fprintf(fp, "# synthetic swept-sine response, written by flexid simulate --sweep\n# truth:");
+    for (int i = 0; i < flex_arm_nparams(arm); i++)
+        fprintf(fp, " %s=%.10g", flex_arm_param_name(arm, i), flex_arm_param_value(arm, i));
+    fprintf(fp, "\n# at=%s lock=%s input=%s output=%s zeta=%g noise=%g seed=%llu unit=%s\n# natural frequencies:",
+            o->at, o->lock ? o->lock : "none", sa->input, sa->output, sa->zeta, noise, seed, o->unit_name);
+    for (int m = 0; m < flex_nmodes(ws); m++)
+        if (flex_freq(ws, m) > 0) fprintf(fp, " %.8g%c", flex_freq(ws, m) * unit, (char)flex_mode_family(ws, m));
+    fprintf(fp, "\nfreq,magnitude,phase_deg\n");
+    for (int k = 0; k < n; k++) {
+        double m = mag[k] * fabs(1 + noise * ident_rng_normal(&state));
+        double p = ph[k] + noise * ident_rng_normal(&state) * (180 / 3.14159265358979323846);
+        fprintf(fp, "%.10g,%.10g,%.6g\n", w[k] * unit, m, p);
+    }
+    free(w);
+    return EXIT_OK;
+}
 
 int cmd_simulate(int argc, char **argv)
 {
@@ -31,6 +99,10 @@ int cmd_simulate(int argc, char **argv)
         { "noise", required_argument, NULL, OPT_NOISE },
         { "family", required_argument, NULL, OPT_FAMILY },
         { "out", required_argument, NULL, OPT_OUT },
+        { "sweep", no_argument, NULL, OPT_SWEEP }, { "input", required_argument, NULL, OPT_INPUT },
+        { "output", required_argument, NULL, OPT_OUTPUT }, { "zeta", required_argument, NULL, OPT_ZETA },
+        { "from", required_argument, NULL, OPT_FROM }, { "to", required_argument, NULL, OPT_TO },
+        { "points", required_argument, NULL, OPT_POINTS },
         { NULL, 0, NULL, 0 }
     };
     cli_model_opts o;
@@ -39,6 +111,7 @@ int cmd_simulate(int argc, char **argv)
     unsigned long long seed = 1;
     double noise = 0;
     const char *families = "tr", *out_path = NULL;
+    sweep_args sa = { 0, NULL, NULL, 0.01, 0, 0, 2000 };
     int c;
     char *end;
     opterr = 0;
@@ -64,10 +137,25 @@ int cmd_simulate(int argc, char **argv)
             families = optarg;
             break;
         case OPT_OUT: out_path = optarg; break;
+        case OPT_SWEEP: sa.sweep = 1; break;
+        case OPT_INPUT: sa.input = optarg; break;
+        case OPT_OUTPUT: sa.output = optarg; break;
+        case OPT_ZETA:
+            if (cli_parse_double(optarg, &sa.zeta) || sa.zeta < 0 || sa.zeta >= 1) return cli_error("--zeta %s: a damping ratio from 0 to 1", optarg);
+            break;
+        case OPT_FROM:
+        case OPT_TO:
+            if (cli_parse_double(optarg, c == OPT_FROM ? &sa.from : &sa.to) || !((c == OPT_FROM ? sa.from : sa.to) > 0))
+                return cli_error("--%s %s: a positive frequency", c == OPT_FROM ? "from" : "to", optarg);
+            break;
+        case OPT_POINTS:
+            sa.points = strtol(optarg, &end, 10);
+            if (*end || sa.points < 8 || sa.points > 1000000) return cli_error("--points %s: an integer from 8 to 1000000", optarg);
+            break;
         default: {
             int took = cli_model_option(&o, c, optarg);
             if (took < 0) return EXIT_USAGE;
-            if (!took || c == OPT_AT || c == OPT_UNIT || c == OPT_FORMAT) {
+            if (!took || c == OPT_FORMAT || c == OPT_CONFIGS) {
                 cli_error("simulate: unknown or incomplete option %s", argv[optind - 1]);
                 fputs(simulate_usage, stderr);
                 return EXIT_USAGE;
@@ -76,6 +164,8 @@ int cmd_simulate(int argc, char **argv)
         }
     }
     if (optind < argc) return cli_error("simulate: unexpected argument \"%s\"", argv[optind]);
+    if (!sa.sweep && (o.at || sa.input || sa.output || o.unit_name[0] != 'n'))
+        return cli_error("simulate: --at, --input, --output and --unit go with --sweep");
     flex_arm *arm = cli_load_arm(&o);
     if (!arm) return EXIT_USAGE;
     int rc = EXIT_OK, nj = flex_arm_njoints(arm);
@@ -90,6 +180,10 @@ int cmd_simulate(int argc, char **argv)
     if (out_path) {
         if (ident_out_open(&out, out_path, err, sizeof err)) { rc = cli_error("%s", err); goto done; }
         fp = out.fp;
+    }
+    if (sa.sweep) {
+        rc = write_sweep(fp, arm, ws, &o, &sa, locks, noise, seed);
+        goto finish;
     }
     fprintf(fp, "# synthetic measured peaks, written by flexid simulate\n# truth:");
     for (int i = 0; i < flex_arm_nparams(arm); i++)
@@ -129,6 +223,7 @@ int cmd_simulate(int argc, char **argv)
             fprintf(fp, ",%s\n", lockcol);
         }
     }
+finish:
     if (out_path) {
         if (rc == EXIT_OK && ident_out_commit(&out, err, sizeof err)) rc = cli_error("%s", err);
         else if (rc != EXIT_OK) ident_out_abort(&out);

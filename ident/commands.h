@@ -8,5 +8,7 @@ int cmd_sweep(int argc, char **argv);
 int cmd_kin(int argc, char **argv);
 int cmd_fit(int argc, char **argv);
 int cmd_simulate(int argc, char **argv);
+int cmd_bode(int argc, char **argv);
+int cmd_peaks(int argc, char **argv);
 
 #endif

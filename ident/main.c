@@ -13,7 +13,9 @@ static const struct {
     { "sweep", cmd_sweep, "frequencies along a sweep, modes tracked by shape" },
     { "kin", cmd_kin, "positions and orientations of the arm's bodies" },
     { "fit", cmd_fit, "fit arm parameters to measured resonance peaks (NLopt)" },
-    { "simulate", cmd_simulate, "synthetic measured peaks with known truth" },
+    { "simulate", cmd_simulate, "synthetic measured peaks (or a sweep) with known truth" },
+    { "bode", cmd_bode, "frequency response from a joint torque, table, CSV or plot" },
+    { "peaks", cmd_peaks, "resonance peaks of a measured sweep, as fit input" },
 };
 
 static void usage(FILE *to)

@@ -746,6 +746,18 @@ const double *flex_reduced_mass(const flex_ws *ws) { return ws->have_shapes ? ws
 const double *flex_reduced_stiffness(const flex_ws *ws) { return ws->have_shapes ? ws->red_stiff : NULL; }
 const double *flex_reduction_map(const flex_ws *ws) { return ws->have_shapes ? ws->red_map : NULL; }
 
+int flex_ws_ncoords(const flex_ws *ws) { return ws->n; }
+
+void flex_plane_normal(const flex_ws *ws, double normal[3]) { memcpy(normal, ws->normal, sizeof ws->normal); }
+
+flex_status flex_body_frame(const flex_ws *ws, int b, double pos[3], double rot[9])
+{
+    if (b < 0 || b >= ws->nb) return FLEX_EINVAL;
+    if (pos) memcpy(pos, &ws->bpos[3 * b], 3 * sizeof *pos);
+    if (rot) memcpy(rot, &ws->brot[9 * b], 9 * sizeof *rot);
+    return FLEX_OK;
+}
+
 flex_status flex_body_jacobian(const flex_ws *ws, int b, double *jv, double *jw)
 {
     if (b < 0 || b >= ws->nb) return FLEX_EINVAL;

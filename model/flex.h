@@ -143,6 +143,23 @@ const double *flex_reduction_map(const flex_ws *ws);
  * `arm` must be the workspace's arm; the parameter is left as it was. Rigid modes get 0. */
 flex_status flex_eigen_sensitivity(flex_ws *ws, flex_arm *arm, int param, double *dlambda);
 
+/* ---------------------------------------------------------------- frequency response */
+
+/* Output rows for frequency responses (length ncoords, after an evaluation): the response of
+ * coordinate `coord`, or the displacement of body b along the base-frame direction dir. */
+flex_status flex_output_coord(const flex_ws *ws, int coord, double *row);
+flex_status flex_output_body(const flex_ws *ws, int b, const double dir[3], double *row);
+/* Direction of body b's tangential motion (the plane's normal) and radial motion (in the plane,
+ * across the link that ends at the body), base frame, at the last evaluation. */
+flex_status flex_body_directions(const flex_ws *ws, int b, double tangential[3], double radial[3]);
+
+/* Receptance from the generalized force vector b (length ncoords) to the output row c, by
+ * modal superposition over the modes of the last evaluation (made with FLEX_WANT_SHAPES):
+ * H(w) = sum_r (c phi_r)(phi_r^T b) / (lambda_r - w^2 + 2 i zeta w_r w), modal damping zeta
+ * for every flexible mode. Frequencies w[nw] > 0 in model units; re, im receive H. */
+flex_status flex_frf(const flex_ws *ws, const double *c, const double *b, double zeta, int nw,
+                     const double *w, double *re, double *im);
+
 /* ---------------------------------------------------------------- kinematics */
 
 /* Position (3) and orientation (3x3 column-major, body axes as columns) of body b in the base
@@ -150,6 +167,13 @@ flex_status flex_eigen_sensitivity(flex_ws *ws, flex_arm *arm, int param, double
  * by the exact product of transforms (paper eqs 5-8, flexible transform of the notes). */
 flex_status flex_body_pose(const flex_arm *arm, const double *theta, const double *q, int b,
                            double pos[3], double rot[9]);
+
+/* Coordinates of the workspace's arm (= flex_arm_ncoords). */
+int flex_ws_ncoords(const flex_ws *ws);
+/* Normal of the arm's plane (the second joint's axis, base frame) at the last evaluation. */
+void flex_plane_normal(const flex_ws *ws, double normal[3]);
+/* Position and orientation (columns = body axes) of body b at the last evaluation. */
+flex_status flex_body_frame(const flex_ws *ws, int b, double pos[3], double rot[9]);
 
 /* Jacobians of body b at the last evaluation: translational Jv (3 x ncoords) and angular
  * Jw (3 x ncoords), column-major. */

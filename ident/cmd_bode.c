@@ -1,0 +1,208 @@
+/* cmd_bode.c: `flexid bode`: the frequency response from a joint torque to coordinates or body
+ * motions (interface.md; model-notes section 7; the paper's figures 5-8), as a table, CSV or a
+ * Bode plot with several outputs overlaid and optionally a measured sweep on top. */
+#include "cli.h"
+#include "commands.h"
+#include "plot.h"
+#include "response.h"
+#include "sweep.h"
+
+#include <getopt.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char bode_usage[] =
+    "usage: flexid bode [--arm FILE] [--set NAME=VALUE]... --at TH1,TH2,TH3 [--lock J[,J...]]\n"
+    "                   --input tau1|tau2|tau3 --output NAME[,NAME...] [--zeta Z]\n"
+    "                   [--from W0] [--to W1] [--points N] [--unit norm|hz|rad/s]\n"
+    "                   [--format table|csv] [--plot FILE.svg|FILE.png] [--measured SWEEP.csv]\n"
+    "\n"
+    "Receptance from a joint torque to outputs, by modal superposition with modal damping Z\n"
+    "(default 0.01) on a logarithmic grid (default: a tenth of the lowest to twice the highest\n"
+    "flexible frequency, 1000 points; --from/--to in --unit). Outputs: coordinates (th1 th2 th3\n"
+    "vy2 vz2 phx2 phy2 phz2 vy3 vz3 phx3 phy3 phz3 for the reference arm, condensed ones\n"
+    "included) and body motions BODY.t BODY.r BODY.x BODY.y BODY.z (displacement: tangential,\n"
+    "radial, base axes) and BODY.at BODY.ar ... (accelerations), e.g. elbow.at, tip.at.\n"
+    "CSV columns: freq,magnitude_db,phase_deg (and output, when several are given).\n"
+    "--measured overlays a sweep (CSV freq,magnitude[,phase_deg], same unit) on the plot.\n";
+
+enum { OPT_INPUT = 2400, OPT_OUTPUT, OPT_ZETA, OPT_FROM, OPT_TO, OPT_POINTS, OPT_PLOT, OPT_MEASURED };
+enum { MAX_OUTPUTS = 8 };
+
+static double to_db(double m) { return m > 1e-20 ? 20 * log10(m) : -400; }
+
+int cmd_bode(int argc, char **argv)
+{
+    static const struct option longopts[] = {
+        CLI_MODEL_LONGOPTS,
+        { "input", required_argument, NULL, OPT_INPUT }, { "output", required_argument, NULL, OPT_OUTPUT },
+        { "zeta", required_argument, NULL, OPT_ZETA }, { "from", required_argument, NULL, OPT_FROM },
+        { "to", required_argument, NULL, OPT_TO }, { "points", required_argument, NULL, OPT_POINTS },
+        { "plot", required_argument, NULL, OPT_PLOT }, { "measured", required_argument, NULL, OPT_MEASURED },
+        { NULL, 0, NULL, 0 }
+    };
+    cli_model_opts o;
+    cli_model_opts_init(&o);
+    const char *input = NULL, *outputs = NULL, *plot = NULL, *measured = NULL;
+    double zeta = 0.01, w0 = 0, w1 = 0;
+    long points = 1000;
+    int c;
+    char *end, err[1024];
+    opterr = 0;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "", longopts, NULL)) != -1) {
+        switch (c) {
+        case OPT_HELP: fputs(bode_usage, stdout); return EXIT_OK;
+        case OPT_INPUT: input = optarg; break;
+        case OPT_OUTPUT: outputs = optarg; break;
+        case OPT_ZETA:
+            if (cli_parse_double(optarg, &zeta) || zeta < 0 || zeta >= 1) return cli_error("--zeta %s: a damping ratio from 0 to 1", optarg);
+            break;
+        case OPT_FROM:
+            if (cli_parse_double(optarg, &w0) || !(w0 > 0)) return cli_error("--from %s: a positive frequency", optarg);
+            break;
+        case OPT_TO:
+            if (cli_parse_double(optarg, &w1) || !(w1 > 0)) return cli_error("--to %s: a positive frequency", optarg);
+            break;
+        case OPT_POINTS:
+            points = strtol(optarg, &end, 10);
+            if (*end || points < 2 || points > 1000000) return cli_error("--points %s: an integer from 2 to 1000000", optarg);
+            break;
+        case OPT_PLOT:
+            if (plot_check_path(optarg, err, sizeof err)) return cli_error("--plot %s", err);
+            plot = optarg;
+            break;
+        case OPT_MEASURED: measured = optarg; break;
+        default: {
+            int took = cli_model_option(&o, c, optarg);
+            if (took < 0) return EXIT_USAGE;
+            if (!took || c == OPT_CONFIGS) {
+                cli_error("bode: unknown or incomplete option %s", argv[optind - 1]);
+                fputs(bode_usage, stderr);
+                return EXIT_USAGE;
+            }
+        }
+        }
+    }
+    if (optind < argc) return cli_error("bode: unexpected argument \"%s\"", argv[optind]);
+    if (!o.at) return cli_error("bode: --at TH1,TH2,TH3 is required");
+    if (!input || !outputs) return cli_error("bode: --input tauJ and --output NAME are required");
+    if (w0 > 0 && w1 > 0 && !(w0 < w1)) return cli_error("bode: --from must be below --to");
+
+    flex_arm *arm = cli_load_arm(&o);
+    if (!arm) return EXIT_USAGE;
+    int rc = EXIT_USAGE, nj = flex_arm_njoints(arm), nout = 0;
+    double deg[FLEX_MAX_JOINTS], th[FLEX_MAX_JOINTS], *w = NULL, *mag = NULL, *ph = NULL;
+    const char *names[MAX_OUTPUTS];
+    char outbuf[512];
+    unsigned locks = 0;
+    flex_ws *ws = flex_ws_new(arm);
+    ident_sweep *meas = NULL;
+    long jin = 0;
+    if (!ws) { cli_error("out of memory"); goto done; }
+    if (cli_parse_angles(o.at, nj, deg, err, sizeof err)) { cli_error("--at %s", err); goto done; }
+    if (o.lock && cli_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
+    if (strncmp(input, "tau", 3) != 0 || (jin = strtol(input + 3, &end, 10), *end) || jin < 1 || jin > nj) {
+        cli_error("--input %s: expected tau1 ... tau%d", input, nj);
+        goto done;
+    }
+    snprintf(outbuf, sizeof outbuf, "%s", outputs);
+    for (char *t = strtok(outbuf, ","); t; t = strtok(NULL, ",")) {
+        if (nout == MAX_OUTPUTS) { cli_error("--output: at most %d outputs", MAX_OUTPUTS); goto done; }
+        names[nout++] = t;
+    }
+    if (nout == 0) { cli_error("--output: no name given"); goto done; }
+    double omega = flex_arm_omega(arm);
+    double unit = strcmp(o.unit_name, "hz") == 0 ? omega / (2 * 3.14159265358979323846)
+                  : strcmp(o.unit_name, "rad/s") == 0 ? omega : 1;
+    if (measured && !(meas = ident_sweep_read(measured, unit, err, sizeof err))) { cli_error("--measured %s", err); goto done; }
+    for (int j = 0; j < nj; j++) th[j] = deg[j] * (3.14159265358979323846 / 180);
+    flex_ws_set_locks(ws, locks);
+    if (flex_eval(ws, th, FLEX_WANT_SHAPES) != FLEX_OK) { rc = EXIT_COMPUTE; cli_error("%s", flex_ws_errmsg(ws)); goto done; }
+    double d0, d1;
+    ident_default_band(ws, &d0, &d1);
+    w0 = w0 > 0 ? w0 / unit : d0;
+    w1 = w1 > 0 ? w1 / unit : d1;
+    if (!(w0 < w1)) { cli_error("bode: --from must be below --to (default band %g to %g)", d0 * unit, d1 * unit); goto done; }
+    int n = (int)points;
+    w = malloc((size_t)n * sizeof *w);
+    mag = malloc((size_t)n * (size_t)nout * sizeof *mag);
+    ph = malloc((size_t)n * (size_t)nout * sizeof *ph);
+    if (!w || !mag || !ph) { cli_error("out of memory"); goto done; }
+    ident_log_grid(w0, w1, n, w);
+    for (int k = 0; k < nout; k++)
+        if (ident_response(ws, arm, (int)jin, names[k], zeta, n, w, &mag[(size_t)n * (size_t)k],
+                           &ph[(size_t)n * (size_t)k], err, sizeof err)) {
+            cli_error("--output %s", err);
+            goto done;
+        }
+    if (plot) {
+        /* magnitude and (unwrapped) phase, one series per output, measured sweep on top */
+        plot_series ms[MAX_OUTPUTS + 1], ps[MAX_OUTPUTS + 1];
+        double *fx = malloc((size_t)n * sizeof *fx), *mdb = malloc((size_t)n * (size_t)nout * sizeof *mdb);
+        double *mx = NULL, *mm = NULL, *mp = NULL;
+        int ok = fx && mdb;
+        for (int i = 0; ok && i < n; i++) fx[i] = w[i] * unit;
+        for (int k = 0; ok && k < nout; k++) {
+            double *p = &ph[(size_t)n * (size_t)k], *md = &mdb[(size_t)n * (size_t)k];
+            for (int i = 0; i < n; i++) {
+                md[i] = to_db(mag[(size_t)n * (size_t)k + (size_t)i]);
+                if (i > 0) while (p[i] - p[i - 1] > 180) p[i] -= 360;
+                if (i > 0) while (p[i] - p[i - 1] < -180) p[i] += 360;
+            }
+            ms[k] = (plot_series){ names[k], n, fx, md, k + 2, PLOT_LINE };
+            ps[k] = (plot_series){ names[k], n, fx, p, k + 2, PLOT_LINE };
+        }
+        int nm = nout, np = nout;
+        if (ok && meas) {
+            mx = malloc((size_t)meas->n * sizeof *mx);
+            mm = malloc((size_t)meas->n * sizeof *mm);
+            mp = meas->phase ? malloc((size_t)meas->n * sizeof *mp) : NULL;
+            ok = mx && mm && (!meas->phase || mp);
+            for (int i = 0; ok && i < meas->n; i++) {
+                mx[i] = meas->freq[i] * unit;
+                mm[i] = to_db(meas->mag[i]);
+                if (mp) mp[i] = meas->phase[i];
+            }
+            /* drawn first, under the model's curves */
+            if (ok) {
+                memmove(ms + 1, ms, (size_t)nm++ * sizeof *ms);
+                ms[0] = (plot_series){ "measured", meas->n, mx, mm, PLOT_GREY, PLOT_POINTS };
+            }
+            if (ok && mp) {
+                memmove(ps + 1, ps, (size_t)np++ * sizeof *ps);
+                ps[0] = (plot_series){ "measured", meas->n, mx, mp, PLOT_GREY, PLOT_POINTS };
+            }
+        }
+        char title[256], xl[64];
+        snprintf(title, sizeof title, "Bode: response to %s at th = %s deg, zeta = %g%s", input, o.at, zeta,
+                 locks ? ", joints locked" : "");
+        snprintf(xl, sizeof xl, "frequency [%s]", strcmp(o.unit_name, "norm") == 0 ? "normalized, x omega" : o.unit_name);
+        plot_panel panels[2] = {
+            { title, xl, "magnitude [dB]", 1, 0, nm, ms },
+            { "phase", xl, "phase [deg]", 1, 0, np, ps },
+        };
+        int prc = ok ? plot_panels(plot, 2, panels, err, sizeof err) : (snprintf(err, sizeof err, "out of memory"), -1);
+        free(fx); free(mdb); free(mx); free(mm); free(mp);
+        if (prc) { cli_error("--plot %s", err); goto done; }
+    }
+    if (o.csv) printf("freq,magnitude_db,phase_deg%s\n", nout > 1 ? ",output" : "");
+    else printf("%14s %14s %12s%s\n", o.unit_name, "magnitude_db", "phase_deg", nout > 1 ? "  output" : "");
+    for (int k = 0; k < nout; k++)
+        for (int i = 0; i < n; i++) {
+            double m = to_db(mag[(size_t)n * (size_t)k + (size_t)i]), p = ph[(size_t)n * (size_t)k + (size_t)i];
+            if (plot) { while (p > 180) p -= 360; while (p <= -180) p += 360; }   /* unwrapped for the plot */
+            if (o.csv) printf("%.10g,%.8g,%.6g%s%s\n", w[i] * unit, m, p, nout > 1 ? "," : "", nout > 1 ? names[k] : "");
+            else printf("%14.6g %14.4f %12.3f%s%s\n", w[i] * unit, m, p, nout > 1 ? "  " : "", nout > 1 ? names[k] : "");
+        }
+    rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
+done:
+    free(w);
+    free(mag);
+    free(ph);
+    ident_sweep_free(meas);
+    flex_ws_free(ws);
+    flex_arm_free(arm);
+    return rc;
+}

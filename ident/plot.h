@@ -1,0 +1,41 @@
+/* plot.h: the pictures (PLplot, rendered headless to SVG or PNG by the file's extension):
+ * panels of line or point series with titles, axis labels and legends, and filled maps.
+ * Files are written to a temporary name and renamed, like every output. */
+#ifndef IDENT_PLOT_H
+#define IDENT_PLOT_H
+
+#include <stddef.h>
+
+typedef enum { PLOT_LINE, PLOT_POINTS, PLOT_DASHED } plot_style;
+
+typedef struct {
+    const char *label;       /* legend text; NULL: no legend entry */
+    int n;
+    const double *x, *y;
+    int color;               /* palette index 0.. (see plot.c) */
+    plot_style style;
+} plot_series;
+
+typedef struct {
+    const char *title, *xlabel, *ylabel;
+    int logx, logy;          /* logarithmic axes (data must be > 0) */
+    int nseries;
+    const plot_series *series;
+} plot_panel;
+
+/* Palette: distinct colours for series; PLOT_T and PLOT_R are the families' colours, PLOT_GREY
+ * is for measurements. */
+enum { PLOT_T = 0, PLOT_R = 1, PLOT_GREY = 7, PLOT_NCOLORS = 8 };
+
+/* 0 if PATH ends in .svg or .png; -1 with a message otherwise. */
+int plot_check_path(const char *path, char *err, size_t errlen);
+
+/* Stacked panels on one page; 0 ok, -1 with "PATH: why" in err (nothing written). */
+int plot_panels(const char *path, int npanels, const plot_panel *panels, char *err, size_t errlen);
+
+/* A filled contour map z(x_i, y_j), z[i + nx*j], with a colour bar; NAN cells are left blank. */
+int plot_map(const char *path, const char *title, const char *xlabel, const char *ylabel,
+             const char *zlabel, int nx, int ny, const double *x, const double *y, const double *z,
+             char *err, size_t errlen);
+
+#endif
