@@ -25,7 +25,7 @@ MODEL_SRC := model/arm.c model/eval.c model/kin.c model/track.c model/assign.c m
 IDENT_SRC := ident/cli.c ident/csvread.c ident/peaks.c ident/fit.c ident/spec.c ident/output.c \
              ident/sweep.c ident/response.c ident/plot.c \
              ident/cmd_freq.c ident/cmd_kin.c ident/cmd_fit.c ident/cmd_simulate.c ident/cmd_bode.c \
-             ident/cmd_peaks.c
+             ident/cmd_peaks.c ident/cmd_map.c
 MODEL_OBJ := $(MODEL_SRC:%.c=$(BUILD)/%.o) $(BUILD)/reference_arm.o
 IDENT_OBJ := $(IDENT_SRC:%.c=$(BUILD)/%.o)
 # the identification without the commands (for benchmarks and tests)

@@ -180,8 +180,8 @@ int cmd_bode(int argc, char **argv)
                  locks ? ", joints locked" : "");
         snprintf(xl, sizeof xl, "frequency [%s]", strcmp(o.unit_name, "norm") == 0 ? "normalized, x omega" : o.unit_name);
         plot_panel panels[2] = {
-            { title, xl, "magnitude [dB]", 1, 0, nm, ms },
-            { "phase", xl, "phase [deg]", 1, 0, np, ps },
+            { title, xl, "magnitude [dB]", 1, 0, nm, ms, 0 },
+            { "phase", xl, "phase [deg]", 1, 0, np, ps, 0 },
         };
         int prc = ok ? plot_panels(plot, 2, panels, err, sizeof err) : (snprintf(err, sizeof err, "out of memory"), -1);
         free(fx); free(mdb); free(mx); free(mm); free(mp);

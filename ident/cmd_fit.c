@@ -7,6 +7,7 @@
 #include "fit.h"
 #include "output.h"
 #include "peaks.h"
+#include "plot.h"
 #include "spec.h"
 
 #include <getopt.h>
@@ -43,16 +44,18 @@ static const char fit_usage[] =
     "  --quiet            no report on stdout (outputs only)\n"
     "  --params-out F     CSV name,value,stderr,initial,lower,upper\n"
     "  --residuals-out F  CSV config,theta*_deg,family,measured,predicted,model_mode,residual_rel\n"
+    "  --plot F.svg|F.png predicted against measured, and the residuals per configuration,\n"
+    "                     before and after the fit\n"
     "\n"
     "Exit status 0 fitted, 1 no finite point found, 2 bad input. Ctrl-C stops the search and\n"
     "reports the best point found so far.\n";
 
 enum { OPT_FREE = 2300, OPT_BOUND, OPT_STARTS, OPT_SEED, OPT_ALGO, OPT_THREADS, OPT_MAXEVAL,
-       OPT_CV, OPT_QUIET, OPT_PARAMS_OUT, OPT_RESID_OUT };
+       OPT_CV, OPT_QUIET, OPT_PARAMS_OUT, OPT_RESID_OUT, OPT_PLOT };
 
 typedef struct {
     cli_model_opts m;
-    const char *input, *free_list, *algo, *params_out, *resid_out;
+    const char *input, *free_list, *algo, *params_out, *resid_out, *plot;
     const char *bounds[IDENT_MAX_FREE * 2];
     int nbounds, cv, quiet, threads;
     long starts, maxeval;
@@ -86,6 +89,7 @@ static int parse_args(int argc, char **argv, fit_args *a)
         { "quiet", no_argument, NULL, OPT_QUIET },
         { "params-out", required_argument, NULL, OPT_PARAMS_OUT },
         { "residuals-out", required_argument, NULL, OPT_RESID_OUT },
+        { "plot", required_argument, NULL, OPT_PLOT },
         { NULL, 0, NULL, 0 }
     };
     int c;
@@ -118,6 +122,12 @@ static int parse_args(int argc, char **argv, fit_args *a)
         case OPT_QUIET: a->quiet = 1; break;
         case OPT_PARAMS_OUT: a->params_out = optarg; break;
         case OPT_RESID_OUT: a->resid_out = optarg; break;
+        case OPT_PLOT: {
+            char err[512];
+            if (plot_check_path(optarg, err, sizeof err)) return cli_error("--plot %s", err);
+            a->plot = optarg;
+            break;
+        }
         default: {
             int took = cli_model_option(&a->m, c, optarg);
             if (took < 0) return -1;
@@ -306,6 +316,57 @@ static void write_residuals(FILE *fp, const ident_data *d, const ident_residual 
     }
 }
 
+/* Predicted against measured, and relative residuals by configuration, before and after. */
+static int plot_fit(const char *path, const ident_data *d, const ident_residual *before, const ident_residual *after,
+                    double unit, const char *unit_name, char *err, size_t errlen)
+{
+    int n = d->npeaks, rc = -1;
+    double *buf = malloc(8 * (size_t)n * sizeof *buf);
+    if (!buf) { snprintf(err, errlen, "out of memory"); return -1; }
+    double *mx = buf, *pb = buf + n, *pa = buf + 2 * n, *cx = buf + 3 * n, *rb = buf + 4 * n, *ra = buf + 5 * n;
+    double diag[2] = { INFINITY, 0 }, *ex = buf + 6 * n;
+    for (int k = 0; k < n; k++) {
+        const ident_peak *p = &d->peaks[k];
+        const ident_config *cf = &d->configs[p->config];
+        int pos = 0;
+        while (cf->peak[pos] != k) pos++;
+        mx[k] = p->freq * unit;
+        pb[k] = before[k].mode ? before[k].predicted * unit : NAN;   /* unpaired: not drawn */
+        pa[k] = after[k].mode ? after[k].predicted * unit : NAN;
+        /* residuals at x = configuration number, peaks of one config side by side */
+        cx[k] = p->config + 1 + 0.5 * ((pos + 0.5) / cf->npeaks - 0.5);
+        rb[k] = before[k].mode ? 100 * before[k].rel : NAN;
+        ra[k] = after[k].mode ? 100 * after[k].rel : NAN;
+        diag[0] = fmin(diag[0], mx[k]);
+        diag[1] = fmax(diag[1], mx[k]);
+        ex[k] = 0;
+    }
+    double dx[2] = { diag[0], diag[1] }, zx[2] = { 0.5, d->nconfigs + 0.5 }, zy[2] = { 0, 0 };
+    char xl[96], yl[96], t1[300];
+    const char *u = strcmp(unit_name, "norm") == 0 ? "normalized, x omega" : unit_name;
+    snprintf(xl, sizeof xl, "measured frequency [%s]", u);
+    snprintf(yl, sizeof yl, "predicted [%s]", strcmp(unit_name, "norm") == 0 ? "normalized" : unit_name);
+    snprintf(t1, sizeof t1, "Fit to %s: predicted against measured", d->path);
+    plot_series s1[3] = {
+        { "measured = predicted", 2, dx, dx, PLOT_GREY, PLOT_DASHED },
+        { "before", n, mx, pb, PLOT_R, PLOT_POINTS },
+        { "after", n, mx, pa, PLOT_T, PLOT_POINTS },
+    };
+    plot_series s2[3] = {
+        { NULL, 2, zx, zy, PLOT_GREY, PLOT_DASHED },
+        { "before", n, cx, rb, PLOT_R, PLOT_POINTS },
+        { "after", n, cx, ra, PLOT_T, PLOT_POINTS },
+    };
+    plot_panel panels[2] = {
+        { t1, xl, yl, 0, 0, 3, s1, 1 },
+        { "Relative residuals per configuration (unpaired peaks not shown)",
+          "configuration (in the order of the data file)", "residual [%]", 0, 0, 3, s2, 0 },
+    };
+    rc = plot_panels(path, 2, panels, err, errlen);
+    free(buf);
+    return rc;
+}
+
 /* Leave each configuration out, refit from the optimum, predict it. */
 static int cross_validate(const flex_arm *fitted, const ident_data *d, const ident_fit_options *o,
                           const ident_residual *in_fit, double unit)
@@ -489,6 +550,7 @@ int cmd_fit(int argc, char **argv)
     if (!a.quiet) print_report(arm, d, &o, initial, before, after, &s0, &r, unit, a.m.unit_name);
     if (a.cv && !a.quiet) cross_validate(arm, d, &o, after, unit);
     rc = EXIT_OK;
+    if (a.plot && plot_fit(a.plot, d, before, after, unit, a.m.unit_name, err, sizeof err)) rc = cli_error("--plot %s", err);
     if (pout.fp) write_params(pout.fp, arm, &o, initial, &r);
     if (rout.fp) write_residuals(rout.fp, d, after, unit);
     if (pout.fp && ident_out_commit(&pout, err, sizeof err)) rc = cli_error("%s", err);

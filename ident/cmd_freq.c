@@ -4,13 +4,14 @@
 #include "cli.h"
 #include "commands.h"
 #include "csvread.h"
+#include "plot.h"
 
 #include <getopt.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-enum { OPT_FROM = 2000, OPT_TO, OPT_STEPS };
+enum { OPT_FROM = 2000, OPT_TO, OPT_STEPS, OPT_PLOT };
 
 static const char freq_usage[] =
     "usage: flexid freq [--arm FILE] [--set NAME=VALUE]... (--at TH1,TH2,TH3 | --configs FILE)\n"
@@ -36,7 +37,9 @@ static const char sweep_usage[] =
     "Frequencies along an ordered sweep of configurations, with a track id per mode that\n"
     "follows its shape (mass-weighted MAC between neighbours, optimal assignment), so that\n"
     "crossing branches keep their ids. Output: the columns of `flexid freq` and `track`.\n"
-    "`--steps N` gives N configurations from --from to --to inclusive (N >= 2).\n";
+    "`--steps N` gives N configurations from --from to --to inclusive (N >= 2).\n"
+    "`--plot FILE.svg|FILE.png` draws the frequencies along the sweep, one line per track,\n"
+    "coloured by family (the paper's Table 2 as a picture, crossings visible).\n";
 
 typedef struct {
     const cli_model_opts *o;
@@ -47,7 +50,71 @@ typedef struct {
     double unit;
     int njoints, rows;
     int ids[FLEX_MAX_COORDS];
+    /* for --plot: one entry per printed mode */
+    int keep, nkept, cap;
+    double *kx, *kf;
+    int *kid;
+    char *kfam;
+    double x;              /* abscissa of the current configuration */
 } freq_run;
+
+static int keep_mode(freq_run *r, double f, int id, char fam)
+{
+    if (r->nkept == r->cap) {
+        int cap = r->cap ? 2 * r->cap : 1024;
+        double *kx = realloc(r->kx, (size_t)cap * sizeof *kx);
+        if (kx) r->kx = kx;
+        double *kf = realloc(r->kf, (size_t)cap * sizeof *kf);
+        if (kf) r->kf = kf;
+        int *kid = realloc(r->kid, (size_t)cap * sizeof *kid);
+        if (kid) r->kid = kid;
+        char *kfam = realloc(r->kfam, (size_t)cap);
+        if (kfam) r->kfam = kfam;
+        if (!kx || !kf || !kid || !kfam) return -1;
+        r->cap = cap;
+    }
+    r->kx[r->nkept] = r->x;
+    r->kf[r->nkept] = f;
+    r->kid[r->nkept] = id;
+    r->kfam[r->nkept++] = fam;
+    return 0;
+}
+
+/* The sweep as a picture: one line per track id, coloured by its family. */
+static int plot_sweep(const freq_run *r, const char *path, const char *xlabel, char *err, size_t errlen)
+{
+    int maxid = 0, rc = -1;
+    for (int i = 0; i < r->nkept; i++) maxid = r->kid[i] > maxid ? r->kid[i] : maxid;
+    plot_series *series = calloc((size_t)maxid + 1, sizeof *series);
+    double *xs = malloc((size_t)r->nkept * sizeof *xs), *fs = malloc((size_t)r->nkept * sizeof *fs);
+    if (!series || !xs || !fs) { snprintf(err, errlen, "out of memory"); goto done; }
+    int off = 0, ns = 0, labelled_t = 0, labelled_r = 0;
+    for (int id = 1; id <= maxid; id++) {   /* points of one track, in sweep order */
+        int n = 0, nt = 0;
+        for (int i = 0; i < r->nkept; i++)
+            if (r->kid[i] == id) {
+                xs[off + n] = r->kx[i];
+                fs[off + n++] = r->kf[i];
+                nt += r->kfam[i] == 't';
+            }
+        if (n == 0) continue;
+        int t = 2 * nt >= n;
+        const char *label = NULL;
+        if (t && !labelled_t++) label = "tangential";
+        if (!t && !labelled_r++) label = "radial";
+        series[ns++] = (plot_series){ label, n, xs + off, fs + off, t ? PLOT_T : PLOT_R, PLOT_LINE };
+        off += n;
+    }
+    char ylabel[64];
+    snprintf(ylabel, sizeof ylabel, "frequency [%s]", strcmp(r->o->unit_name, "norm") == 0 ? "normalized, x omega" : r->o->unit_name);
+    plot_panel panel = { "Natural frequencies along the sweep (modes tracked by shape)", xlabel, ylabel, 0, 0, ns, series, 0 };
+    rc = plot_panels(path, 1, &panel, err, errlen);
+done:
+    free(series);
+    free(xs);
+    free(fs);
+    return rc;
+}
 
 static void print_header(const freq_run *r)
 {
@@ -80,6 +147,7 @@ static int run_config(freq_run *r, const char *id, const double *deg, unsigned l
     for (int m = 0; m < flex_nmodes(r->ws); m++) {
         double f = flex_freq(r->ws, m) * r->unit;
         char fam = (char)flex_mode_family(r->ws, m);
+        if (r->keep && keep_mode(r, f, r->ids[m], fam)) return cli_error("out of memory");
         if (r->o->csv) {
             printf("%s", id);
             for (int j = 0; j < r->njoints; j++) printf(",%.10g", deg[j]);
@@ -141,8 +209,9 @@ static int run_configs_file(freq_run *r)
             if (rc == EXIT_OK && clock >= 0
                 && cli_parse_locks(csvr_field(in, clock), r->njoints, &locks, err, sizeof err))
                 rc = cli_error("%s:%d: lock %s", csvr_path(in), csvr_line(in), err);
-            if (rc == EXIT_OK && pass == 1) rc = run_config(r, id, deg, locks);
             nrows++;
+            r->x = nrows;
+            if (rc == EXIT_OK && pass == 1) rc = run_config(r, id, deg, locks);
         }
         if (got < 0) rc = cli_error("%s", csvr_error(in));
         if (rc == EXIT_OK && nrows == 0) rc = cli_error("%s: no configurations (header only)", csvr_path(in));
@@ -159,12 +228,14 @@ static int freq_main(int argc, char **argv, int sweep)
         { "from", required_argument, NULL, OPT_FROM },
         { "to", required_argument, NULL, OPT_TO },
         { "steps", required_argument, NULL, OPT_STEPS },
+        { "plot", required_argument, NULL, OPT_PLOT },
         { NULL, 0, NULL, 0 }
     };
     const char *usage = sweep ? sweep_usage : freq_usage;
     cli_model_opts o;
     cli_model_opts_init(&o);
-    const char *from = NULL, *to = NULL, *steps = NULL;
+    const char *from = NULL, *to = NULL, *steps = NULL, *plot = NULL;
+    char err[256];
     int c;
     opterr = 0;
     optind = 1;
@@ -176,6 +247,10 @@ static int freq_main(int argc, char **argv, int sweep)
         if (sweep && c == OPT_FROM) from = optarg;
         else if (sweep && c == OPT_TO) to = optarg;
         else if (sweep && c == OPT_STEPS) steps = optarg;
+        else if (sweep && c == OPT_PLOT) {
+            if (plot_check_path(optarg, err, sizeof err)) return cli_error("--plot %s", err);
+            plot = optarg;
+        }
         else {
             cli_error("%s: unknown or incomplete option %s", argv[0], argv[optind - 1]);
             fputs(usage, stderr);
@@ -192,9 +267,9 @@ static int freq_main(int argc, char **argv, int sweep)
         return cli_error("freq: give exactly one of --at or --configs (see flexid freq --help)");
     }
 
-    freq_run r = { .o = &o };
+    freq_run r = { .o = &o, .keep = plot != NULL };
     int rc = EXIT_OK;
-    char err[256];
+    char xlabel[96] = "configuration (row of the --configs file)";
     if (!(r.arm = cli_load_arm(&o))) return EXIT_USAGE;
     r.njoints = flex_arm_njoints(r.arm);
     double omega = flex_arm_omega(r.arm);
@@ -222,16 +297,27 @@ static int freq_main(int argc, char **argv, int sweep)
         if (cli_parse_angles(from, r.njoints, a, err, sizeof err)) { rc = cli_error("--from %s", err); goto done; }
         if (cli_parse_angles(to, r.njoints, b, err, sizeof err)) { rc = cli_error("--to %s", err); goto done; }
         print_header(&r);
+        int moving = -1, nmoving = 0;   /* one joint moving: plot against its angle */
+        for (int j = 0; j < r.njoints; j++)
+            if (a[j] != b[j]) { moving = j; nmoving++; }
+        if (nmoving == 1) snprintf(xlabel, sizeof xlabel, "theta%d [deg]", moving + 1);
+        else snprintf(xlabel, sizeof xlabel, "configuration, from (%s) to (%s) deg", from, to);
         for (long i = 0; i < n && rc == EXIT_OK; i++) {
             double deg[FLEX_MAX_JOINTS], s = (double)i / (double)(n - 1);
             char id[24];
             for (int j = 0; j < r.njoints; j++) deg[j] = a[j] + s * (b[j] - a[j]);
+            r.x = nmoving == 1 ? deg[moving] : (double)(i + 1);
             snprintf(id, sizeof id, "%ld", i + 1);
             rc = run_config(&r, id, deg, 0);
         }
     }
+    if (rc == EXIT_OK && plot && plot_sweep(&r, plot, xlabel, err, sizeof err)) rc = cli_error("--plot %s", err);
     if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the output failed");
 done:
+    free(r.kx);
+    free(r.kf);
+    free(r.kid);
+    free(r.kfam);
     flex_tracker_free(r.tracker);
     flex_ws_free(r.ws);
     flex_arm_free(r.arm);

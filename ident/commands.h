@@ -10,5 +10,6 @@ int cmd_fit(int argc, char **argv);
 int cmd_simulate(int argc, char **argv);
 int cmd_bode(int argc, char **argv);
 int cmd_peaks(int argc, char **argv);
+int cmd_map(int argc, char **argv);
 
 #endif

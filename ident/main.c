@@ -16,6 +16,7 @@ static const struct {
     { "simulate", cmd_simulate, "synthetic measured peaks (or a sweep) with known truth" },
     { "bode", cmd_bode, "frequency response from a joint torque, table, CSV or plot" },
     { "peaks", cmd_peaks, "resonance peaks of a measured sweep, as fit input" },
+    { "map", cmd_map, "a flexible frequency over a (th2, th3) workspace grid" },
 };
 
 static void usage(FILE *to)

@@ -155,7 +155,8 @@ static void draw_panel(const plot_panel *p)
     if (nleg) {
         PLFLT w, h;
         plcol0(1);
-        pllegend(&w, &h, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX, PL_POSITION_RIGHT | PL_POSITION_TOP,
+        pllegend(&w, &h, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX,
+                 PL_POSITION_RIGHT | (p->legend_bottom ? PL_POSITION_BOTTOM : PL_POSITION_TOP),
                  0.01, 0.01, 0.06, 0, 1, 1, 0, 0, nleg, opt, 0.8, 0.7, 1.6, 0, tcol, text, NULL, NULL, NULL,
                  NULL, lcol, lsty, lwid, scol, sscale, snum, sym);
     }
@@ -198,7 +199,11 @@ int plot_map(const char *path, const char *title, const char *xlabel, const char
     pladv(0);
     plvpor(0.1, 0.8, 0.12, 0.9);
     plwind(x[0], x[nx - 1], y[0], y[ny - 1]);
-    plspal1("cmap1_blue_yellow.pal", 1);
+    {   /* a perceptually even ramp (viridis-like): dark blue to yellow */
+        PLFLT pos[5] = { 0, 0.25, 0.5, 0.75, 1 }, r[5] = { 0.27, 0.23, 0.13, 0.37, 0.99 };
+        PLFLT g[5] = { 0.00, 0.32, 0.57, 0.79, 0.91 }, b[5] = { 0.33, 0.55, 0.55, 0.38, 0.14 };
+        plscmap1l(1, 5, pos, r, g, b, NULL);
+    }
     plshades((PLFLT_MATRIX)grid, nx, ny, NULL, x[0], x[nx - 1], y[0], y[ny - 1], levels, NLEVELS, 1, 0, 0,
              plfill, 1, NULL, NULL);
     plcol0(1);

@@ -21,6 +21,7 @@ typedef struct {
     int logx, logy;          /* logarithmic axes (data must be > 0) */
     int nseries;
     const plot_series *series;
+    int legend_bottom;       /* legend in the lower right corner instead of the upper right */
 } plot_panel;
 
 /* Palette: distinct colours for series; PLOT_T and PLOT_R are the families' colours, PLOT_GREY

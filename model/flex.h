@@ -190,6 +190,8 @@ flex_tracker *flex_tracker_new(int ncoords);
 void flex_tracker_free(flex_tracker *t);     /* NULL-safe */
 /* Forget the previous configuration (the next step numbers modes 1..n by frequency). */
 void flex_tracker_reset(flex_tracker *t);
+/* Make dst continue from src's state (same ncoords), e.g. to branch a raster from a column. */
+flex_status flex_tracker_copy(flex_tracker *dst, const flex_tracker *src);
 /* After flex_eval(ws, ..., FLEX_WANT_SHAPES): track id (>= 1) of each mode into ids[nmodes]. */
 flex_status flex_tracker_step(flex_tracker *t, const flex_ws *ws, int *ids);
 

@@ -39,6 +39,16 @@ void flex_tracker_free(flex_tracker *t)
 
 void flex_tracker_reset(flex_tracker *t) { t->nprev = 0; t->next_id = 0; }
 
+flex_status flex_tracker_copy(flex_tracker *dst, const flex_tracker *src)
+{
+    if (!dst || !src || dst->n != src->n) return FLEX_EINVAL;
+    dst->nprev = src->nprev;
+    dst->next_id = src->next_id;
+    memcpy(dst->prev_id, src->prev_id, FLEX_MAX_COORDS * sizeof *dst->prev_id);
+    memcpy(dst->prev_shape, src->prev_shape, (size_t)src->n * (size_t)src->nprev * sizeof *dst->prev_shape);
+    return FLEX_OK;
+}
+
 double flex_mac(int n, const double *mass, const double *a, const double *b)
 {
     double ab = 0, aa = 0, bb = 0;
