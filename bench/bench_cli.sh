@@ -13,3 +13,12 @@ rows=$(($(wc -l < "$dir/out.csv") - 1))
 awk -v s="$start" -v e="$end" -v r="$rows" 'BEGIN {
     t = e - s; printf "flexid freq --configs, 20000 configurations (%d output rows): %.3f s, %.0f configurations/s, %.1f us each\n", r, t, 20000 / t, t / 20000 * 1e6 }'
 
+
+# The same through the command line (start-up, printing and the picture included).
+time_cmd() {
+    s=$(date +%s%N); "$@" > /dev/null; e=$(date +%s%N)
+    echo $(( (e - s) / 1000 ))
+}
+echo "flexid bode, 1000 points, CSV: $(time_cmd "$bin" bode --at 0,60,60 --input tau1 --output th1 --points 1000 --format csv) us"
+echo "flexid map, 100 x 100, CSV: $(time_cmd "$bin" map --th2 0:180:100 --th3 -180:180:100 --format csv) us;" \
+     "with a PNG: $(time_cmd "$bin" map --th2 0:180:100 --th3 -180:180:100 --format csv --plot "$dir/map.png") us"

@@ -1,7 +1,9 @@
 /* bench_model.c: median time of one full model evaluation (kinematics, M and K, condensation,
- * eigenproblem) of the reference arm over 20,000 pseudo-random configurations. */
+ * eigenproblem) of the reference arm over 20,000 pseudo-random configurations; a 1000-point
+ * Bode curve; a 100 x 100 workspace map. */
 #include "flex.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
@@ -60,6 +62,34 @@ int main(void)
         if (time_evals(ws, th, cases[c].want, &med, &p90)) { fprintf(stderr, "eval failed: %s\n", flex_ws_errmsg(ws)); return 1; }
         printf("  %s median %6.2f us   p90 %6.2f us\n", cases[c].what, med / 1e3, p90 / 1e3);
     }
+    /* a 1000-point receptance th1/tau1 (evaluation with shapes, then the modal sum) */
+    flex_arm_set(arm, "jtip", 0);
+    static double w[1000], re[1000], im[1000], t[NCONF];
+    double c[FLEX_MAX_COORDS] = { 0 }, b[FLEX_MAX_COORDS] = { 0 }, th0[3] = { 0, 1.0471975511965976, 1.0471975511965976 };
+    c[flex_arm_coord_index(arm, "th1")] = 1;
+    b[flex_arm_joint_input(arm, 1)] = 1;
+    for (int k = 0; k < 1000; k++) w[k] = 0.1 * pow(1000, k / 999.0);
+    for (int rep = 0; rep < 201; rep++) {
+        double t0 = now_ns();
+        if (flex_eval(ws, th0, FLEX_WANT_SHAPES) || flex_frf(ws, c, b, 0.01, 1000, w, re, im)) return 1;
+        t[rep] = now_ns() - t0;
+    }
+    qsort(t, 201, sizeof t[0], cmp_double);
+    printf("1000-point Bode curve (evaluation + modal sum): median %.1f us\n", t[100] / 1e3);
+    /* a 100 x 100 workspace map of the lowest flexible frequency */
+    for (int rep = 0; rep < 5; rep++) {
+        double t0 = now_ns(), sink = 0;
+        for (int i = 0; i < 100; i++)
+            for (int j = 0; j < 100; j++) {
+                double cell[3] = { 0, 3.141592653589793 * i / 99, -3.141592653589793 + 6.283185307179586 * j / 99 };
+                if (flex_eval(ws, cell, 0)) return 1;
+                for (int m = 0; m < flex_nmodes(ws); m++)
+                    if (flex_freq(ws, m) > 0) { sink += flex_freq(ws, m); break; }
+            }
+        t[rep] = now_ns() - t0 + 0 * sink;
+    }
+    qsort(t, 5, sizeof t[0], cmp_double);
+    printf("100 x 100 workspace map (lowest flexible frequency): median %.2f ms\n", t[2] / 1e6);
     flex_ws_free(ws);
     flex_arm_free(arm);
     return 0;

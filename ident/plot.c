@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 /* palette entries 2.. (0 is the background, 1 the axes and text, GRID the grid lines) */
@@ -41,6 +42,7 @@ static int begin(const char *path, char *tmp, size_t tmplen, char *err, size_t e
     snprintf(tmp, tmplen, "%s.tmpXXXXXX", path);
     int fd = mkstemp(tmp);
     if (fd < 0) { snprintf(err, errlen, "%s: cannot write there: %s", path, strerror(errno)); return -1; }
+    fchmod(fd, 0644);   /* as a file the user wrote, not mkstemp's private mode */
     close(fd);
     plsdev(device_of(path));
     plsfnam(tmp);

@@ -1,0 +1,11 @@
+#!/bin/sh
+# Regenerates the README's pictures and the committed fit picture (run from the repository root
+# after `make`). Each command is the one the README shows.
+set -e
+b=build/flexid
+$b bode --at 0,60,60 --input tau1 --output th1,vy2,vy3 --plot docs/img/bode-tangential.png > /dev/null
+$b simulate --sweep --at 0,60,60 --lock 2,3 --input tau1 --output elbow.at --zeta 0.02 --noise 0.03 --seed 8 --out docs/img/elbow-sweep.csv
+$b bode --at 0,60,60 --lock 2,3 --input tau1 --output elbow.at --zeta 0.02 --measured docs/img/elbow-sweep.csv --plot docs/img/bode-measured.png > /dev/null
+$b sweep --from 0,90,0 --to 0,15,150 --steps 61 --plot docs/img/sweep-table2.png > /dev/null
+$b map --th2 0:180:100 --th3 -180:180:100 --plot docs/img/map-lowest.png > /dev/null
+$b fit fits/table3.fit --plot fits/table3.png > /dev/null
