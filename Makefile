@@ -30,7 +30,7 @@ MODEL_OBJ := $(MODEL_SRC:%.c=$(BUILD)/%.o) $(BUILD)/reference_arm.o
 IDENT_OBJ := $(IDENT_SRC:%.c=$(BUILD)/%.o)
 # the identification without the commands (for benchmarks and tests)
 IDENT_LIB_OBJ := $(filter-out $(BUILD)/ident/cmd_%.o,$(IDENT_OBJ))
-TESTS     := $(BUILD)/test_model $(BUILD)/test_cli $(BUILD)/test_csvread
+TESTS     := $(BUILD)/test_model $(BUILD)/test_csvread $(BUILD)/test_cli $(BUILD)/test_fit_cli
 
 .PHONY: all test bench deps clean sanitize help
 all: $(BUILD)/flexid
@@ -67,8 +67,9 @@ $(BUILD)/test_model: $(BUILD)/tests/test_model.o $(BUILD)/libflexmodel.a
 	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) $(LDLIBS)
 $(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/ident/csvread.o
 	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) -lcsv
-$(BUILD)/test_cli: $(BUILD)/tests/test_cli.o
-	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS)
+# black-box tests of the command line: they run $(BUILD)/flexid and link nothing of ours
+$(BUILD)/test_%cli: $(BUILD)/tests/test_%cli.o
+	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) -lm
 $(BUILD)/bench_model: $(BUILD)/bench/bench_model.o $(BUILD)/libflexmodel.a
 	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
 $(BUILD)/bench_fit: $(BUILD)/bench/bench_fit.o $(IDENT_LIB_OBJ) $(BUILD)/libflexmodel.a

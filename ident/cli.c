@@ -113,28 +113,36 @@ flex_arm *cli_load_arm(const cli_model_opts *o)
         return NULL;
     }
     for (int i = 0; i < o->nsets; i++) {
-        const char *eq = strchr(o->sets[i], '=');
-        char name[64];
-        double v;
-        if (!eq || eq == o->sets[i] || (size_t)(eq - o->sets[i]) >= sizeof name) {
-            cli_error("--set %s: expected NAME=VALUE", o->sets[i]);
-            flex_arm_free(arm);
-            return NULL;
-        }
-        memcpy(name, o->sets[i], (size_t)(eq - o->sets[i]));
-        name[eq - o->sets[i]] = '\0';
-        if (cli_parse_double(eq + 1, &v)) {
-            cli_error("--set %s: \"%s\" is not a finite number", o->sets[i], eq + 1);
-            flex_arm_free(arm);
-            return NULL;
-        }
-        if ((st = flex_arm_set(arm, name, v)) != FLEX_OK) {
-            cli_error("--set %s: %s", o->sets[i], flex_arm_errmsg(arm));
+        char err[FLEX_ERRLEN + 64];
+        if (cli_apply_set(arm, o->sets[i], err, sizeof err)) {
+            cli_error("--set %s", err);
             flex_arm_free(arm);
             return NULL;
         }
     }
     return arm;
+}
+
+int cli_apply_set(flex_arm *arm, const char *assignment, char *err, size_t errlen)
+{
+    const char *eq = strchr(assignment, '=');
+    char name[64];
+    double v;
+    if (!eq || eq == assignment || (size_t)(eq - assignment) >= sizeof name) {
+        snprintf(err, errlen, "%s: expected NAME=VALUE", assignment);
+        return -1;
+    }
+    memcpy(name, assignment, (size_t)(eq - assignment));
+    name[eq - assignment] = '\0';
+    if (cli_parse_double(eq + 1, &v)) {
+        snprintf(err, errlen, "%s: \"%s\" is not a finite number", assignment, eq + 1);
+        return -1;
+    }
+    if (flex_arm_set(arm, name, v) != FLEX_OK) {
+        snprintf(err, errlen, "%s: %s", assignment, flex_arm_errmsg(arm));
+        return -1;
+    }
+    return 0;
 }
 
 int cli_parse_angles(const char *s, int njoints, double *deg, char *err, size_t errlen)

@@ -43,6 +43,8 @@ int cli_model_option(cli_model_opts *o, int id, const char *arg);
 /* Load the arm (--arm or the reference) and apply --set; NULL after printing a message. */
 flex_arm *cli_load_arm(const cli_model_opts *o);
 
+/* Apply one "NAME=VALUE" to the arm; 0 ok, -1 with "NAME=VALUE: why" in err. */
+int cli_apply_set(flex_arm *arm, const char *assignment, char *err, size_t errlen);
 /* Parse "A,B,C" into njoints angles in degrees; 0 ok, -1 with a message in err. */
 int cli_parse_angles(const char *s, int njoints, double *deg, char *err, size_t errlen);
 /* Parse a lock list ("2,3" or "2 3"; empty = none) into a bit set; 0 ok, -1 with message. */

@@ -421,36 +421,42 @@ int cmd_fit(int argc, char **argv)
     fit_args a = { 0 };
     cli_model_opts_init(&a.m);
     int pr = parse_args(argc, argv, &a);
-    if (pr) return pr > 0 ? EXIT_OK : EXIT_USAGE;
+    if (pr) return pr == 1 ? EXIT_OK : EXIT_USAGE;   /* 1: --help or --algo help printed */
 
     ident_spec spec;
     char err[1024];
     const char *data_path = a.input;
     int rc = EXIT_USAGE;
-    if (ends_with(a.input, ".fit")) {
+    int spec_given = ends_with(a.input, ".fit");
+    if (spec_given) {
         if (ident_spec_read(a.input, &spec, err, sizeof err)) return cli_error("%s", err);
         data_path = spec.data;
         if (!a.m.arm_path && spec.arm[0]) a.m.arm_path = spec.arm;
-        /* the spec's sets come first, so --set on the command line wins */
-        if (spec.nsets + a.m.nsets > (int)(sizeof a.m.sets / sizeof a.m.sets[0])) return cli_error("too many --set");
-        memmove(a.m.sets + spec.nsets, a.m.sets, (size_t)a.m.nsets * sizeof a.m.sets[0]);
-        for (int i = 0; i < spec.nsets; i++) a.m.sets[i] = spec.set[i];
-        a.m.nsets += spec.nsets;
         if (!a.free_list && spec.free_list[0]) a.free_list = spec.free_list;
-        if (!a.algo && spec.algo[0]) {
-            if (!ident_fit_algorithm_known(spec.algo)) return cli_error("%s: algo %s is unknown", a.input, spec.algo);
-            a.algo = spec.algo;
-        }
+        if (!a.algo && spec.algo[0]) a.algo = spec.algo;
         if (!a.starts) a.starts = spec.starts;
         if (!a.maxeval) a.maxeval = spec.maxeval;
         if (a.seed < 0) a.seed = spec.seed;
-        if (!a.unit_given && spec.unit[0] && cli_model_option(&a.m, OPT_UNIT, spec.unit) < 0) return EXIT_USAGE;
+        if (!a.unit_given && spec.unit[0]) cli_model_option(&a.m, OPT_UNIT, spec.unit);   /* checked by the reader */
     } else {
         spec.nbounds = 0;
     }
 
-    flex_arm *arm = cli_load_arm(&a.m);
+    /* the spec's sets come first, so --set on the command line wins */
+    cli_model_opts bare = a.m;
+    bare.nsets = 0;
+    flex_arm *arm = cli_load_arm(&bare);
     if (!arm) return EXIT_USAGE;
+    for (int i = 0; i < (spec_given ? spec.nsets : 0); i++)
+        if (cli_apply_set(arm, spec.set[i], err, sizeof err)) {
+            flex_arm_free(arm);
+            return cli_error("%s:%d: set %s", a.input, spec.set_line[i], err);
+        }
+    for (int i = 0; i < a.m.nsets; i++)
+        if (cli_apply_set(arm, a.m.sets[i], err, sizeof err)) {
+            flex_arm_free(arm);
+            return cli_error("--set %s", err);
+        }
     ident_data *d = NULL;
     ident_residual *before = NULL, *after = NULL;
     ident_out pout = { 0 }, rout = { 0 };   /* opened first: an unwritable path fails early */
@@ -468,7 +474,8 @@ int cmd_fit(int argc, char **argv)
         if (p < 0) {
             flex_status st = flex_arm_set(arm, t, 0);   /* for its message listing the names */
             (void)st;
-            cli_error("--free %s: %s", t, flex_arm_errmsg(arm));
+            if (a.free_list == spec.free_list && spec_given) cli_error("%s:%d: free %s: %s", a.input, spec.free_line, t, flex_arm_errmsg(arm));
+            else cli_error("--free %s: %s", t, flex_arm_errmsg(arm));
             goto done;
         }
         for (int j = 0; j < o.nfree; j++)

@@ -39,9 +39,24 @@ typedef struct {
     const char *input, *output;
     double zeta, from, to;
     long points;
+    int argc;
+    char **argv;
 } sweep_args;
 
 /* --sweep: the model's response with noise, to fp. */
+/* "# command: flexid simulate ..." so the file says how to make it again; without --out, so
+ * that the same seed gives the same bytes wherever the file goes. */
+static void print_command(FILE *fp, int argc, char **argv)
+{
+    fputs("# command: flexid", fp);
+    for (int i = 0; i < argc; i++) {
+        if (strcmp(argv[i], "--out") == 0) { i++; continue; }
+        if (strncmp(argv[i], "--out=", 6) == 0) continue;
+        fprintf(fp, " %s", argv[i]);
+    }
+    fputc('\n', fp);
+}
+
 static int write_sweep(FILE *fp, const flex_arm *arm, flex_ws *ws, const cli_model_opts *o, const sweep_args *sa,
                        unsigned locks, double noise, unsigned long long seed)
 {
@@ -73,7 +88,9 @@ static int write_sweep(FILE *fp, const flex_arm *arm, flex_ws *ws, const cli_mod
         return cli_error("--output %s", err);
     }
     uint64_t state = seed;
-    fprintf(fp, "# synthetic swept-sine response, written by flexid simulate --sweep\n# truth:");
+    fprintf(fp, "# synthetic swept-sine response, written by flexid simulate --sweep\n");
+    print_command(fp, sa->argc, sa->argv);
+    fprintf(fp, "# truth:");
     for (int i = 0; i < flex_arm_nparams(arm); i++)
         fprintf(fp, " %s=%.10g", flex_arm_param_name(arm, i), flex_arm_param_value(arm, i));
     fprintf(fp, "\n# at=%s lock=%s input=%s output=%s zeta=%g noise=%g seed=%llu unit=%s\n# natural frequencies:",
@@ -111,7 +128,7 @@ int cmd_simulate(int argc, char **argv)
     unsigned long long seed = 1;
     double noise = 0;
     const char *families = "tr", *out_path = NULL;
-    sweep_args sa = { 0, NULL, NULL, 0.01, 0, 0, 2000 };
+    sweep_args sa = { 0, NULL, NULL, 0.01, 0, 0, 2000, argc, argv };
     int c;
     char *end;
     opterr = 0;
@@ -185,7 +202,9 @@ int cmd_simulate(int argc, char **argv)
         rc = write_sweep(fp, arm, ws, &o, &sa, locks, noise, seed);
         goto finish;
     }
-    fprintf(fp, "# synthetic measured peaks, written by flexid simulate\n# truth:");
+    fprintf(fp, "# synthetic measured peaks, written by flexid simulate\n");
+    print_command(fp, argc, argv);
+    fprintf(fp, "# truth:");
     for (int i = 0; i < flex_arm_nparams(arm); i++)
         fprintf(fp, " %s=%.10g", flex_arm_param_name(arm, i), flex_arm_param_value(arm, i));
     fprintf(fp, "\n# arm: %s; configs=%ld seed=%llu noise=%g (relative, normal) families=%s lock=%s\n",

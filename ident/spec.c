@@ -1,6 +1,7 @@
 /* spec.c: reading fit specifications (docs/fit-format.md); every line checked. */
 #include "spec.h"
 #include "cli.h"
+#include "fit.h"
 
 #include <errno.h>
 #include <stdio.h>
@@ -45,9 +46,16 @@ int ident_spec_read(const char *path, ident_spec *s, char *err, size_t errlen)
         }
         if (strcmp(w[0], "data") == 0) resolve(path, w[1], s->data, sizeof s->data);
         else if (strcmp(w[0], "arm") == 0) resolve(path, w[1], s->arm, sizeof s->arm);
-        else if (strcmp(w[0], "free") == 0) snprintf(s->free_list, sizeof s->free_list, "%s", w[1]);
-        else if (strcmp(w[0], "algo") == 0) snprintf(s->algo, sizeof s->algo, "%s", w[1]);
-        else if (strcmp(w[0], "unit") == 0) snprintf(s->unit, sizeof s->unit, "%s", w[1]);
+        else if (strcmp(w[0], "free") == 0) {
+            snprintf(s->free_list, sizeof s->free_list, "%s", w[1]);
+            s->free_line = lineno;
+        } else if (strcmp(w[0], "algo") == 0) {
+            if (!ident_fit_algorithm_known(w[1])) { BAD("algo %s is unknown (flexid fit --algo help lists them)", w[1]); break; }
+            snprintf(s->algo, sizeof s->algo, "%s", w[1]);
+        } else if (strcmp(w[0], "unit") == 0) {
+            if (strcmp(w[1], "norm") && strcmp(w[1], "hz") && strcmp(w[1], "rad/s")) { BAD("unit %s: norm, hz or rad/s", w[1]); break; }
+            snprintf(s->unit, sizeof s->unit, "%s", w[1]);
+        }
         else if (strcmp(w[0], "starts") == 0 || strcmp(w[0], "maxeval") == 0) {
             errno = 0;
             long v = strtol(w[1], &end, 10);
@@ -71,6 +79,7 @@ int ident_spec_read(const char *path, ident_spec *s, char *err, size_t errlen)
             s->bound[s->nbounds++].line = lineno;
         } else if (strcmp(w[0], "set") == 0) {
             if (s->nsets == SPEC_MAX_SETS) { BAD("too many set lines"); break; }
+            s->set_line[s->nsets] = lineno;
             snprintf(s->set[s->nsets++], sizeof s->set[0], "%.40s=%.40s", w[1], w[2]);
         } else {
             BAD("unknown statement \"%.40s\" (data, arm, free, bound, set, algo, starts, seed, maxeval, unit)", w[0]);

@@ -12,10 +12,12 @@ typedef struct {
     char data[SPEC_PATHLEN];     /* resolved against the spec's directory */
     char arm[SPEC_PATHLEN];      /* "" = reference arm */
     char free_list[512];         /* "" = not given */
+    int free_line;
     int nbounds;
     struct { char name[32]; double lower, upper; int line; } bound[SPEC_MAX_BOUNDS];
     int nsets;
     char set[SPEC_MAX_SETS][96]; /* NAME=VALUE */
+    int set_line[SPEC_MAX_SETS];
     char algo[32];               /* "" = not given */
     char unit[16];
     long starts, maxeval;        /* 0 = not given */
