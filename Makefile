@@ -30,7 +30,7 @@ MODEL_OBJ := $(MODEL_SRC:%.c=$(BUILD)/%.o) $(BUILD)/reference_arm.o
 IDENT_OBJ := $(IDENT_SRC:%.c=$(BUILD)/%.o)
 # the identification without the commands (for benchmarks and tests)
 IDENT_LIB_OBJ := $(filter-out $(BUILD)/ident/cmd_%.o,$(IDENT_OBJ))
-TESTS     := $(BUILD)/test_model $(BUILD)/test_csvread $(BUILD)/test_cli $(BUILD)/test_fit_cli
+TESTS     := $(BUILD)/test_model $(BUILD)/test_hostile $(BUILD)/test_csvread $(BUILD)/test_cli $(BUILD)/test_fit_cli
 
 .PHONY: all test bench deps clean sanitize help
 all: $(BUILD)/flexid
@@ -64,6 +64,8 @@ $(BUILD)/flexid: $(BUILD)/ident/main.o $(IDENT_OBJ) $(BUILD)/libflexmodel.a
 	$(CC) $(CFLAGS) -o $@ $^ $(CLI_LIBS)
 
 $(BUILD)/test_model: $(BUILD)/tests/test_model.o $(BUILD)/libflexmodel.a
+	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) $(LDLIBS)
+$(BUILD)/test_hostile: $(BUILD)/tests/test_hostile.o $(BUILD)/libflexmodel.a
 	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) $(LDLIBS)
 $(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/ident/csvread.o
 	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) -lcsv

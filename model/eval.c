@@ -11,11 +11,14 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Directions with less inertia than this (relative to the largest diagonal of M) are massless;
- * eigenvalues below it (relative to the largest) are rigid modes, reported as exact zeros;
- * couplings below COUPLE_TOL (relative) are roundoff and do not join two blocks. */
+/* Directions with less inertia than MASSLESS_TOL of the largest diagonal of M are massless.
+ * Eigenvalues below RIGID_TOL of the largest in magnitude are rigid modes, reported as exact
+ * zeros (computed rigid eigenvalues sit near 1e-16 relative; this leaves a 1e4 margin and still
+ * resolves stiffness ranges of 1e10). A coupling smaller than COUPLE_TOL of the geometric mean
+ * of its two diagonal entries (and than 1e-16 of the largest) is roundoff and joins no blocks;
+ * relative to the pair, so that very stiff and very soft parts of one arm stay coupled. */
 #define MASSLESS_TOL 1e-10
-#define RIGID_TOL 1e-10
+#define RIGID_TOL 1e-12
 #define COUPLE_TOL 1e-13
 #define CLASS_TOL 1e-9
 
@@ -382,7 +385,10 @@ static void split_blocks(flex_ws *ws)
     for (int a = 0; a < ws->nactive; a++)
         for (int b = 0; b < a; b++) {
             int i = active[a], j = active[b];
-            if (fabs(ws->mass[i + n * j]) > COUPLE_TOL * mmax || fabs(ws->stiff[i + n * j]) > COUPLE_TOL * kmax) {
+            double mij = fabs(ws->mass[i + n * j]), kij = fabs(ws->stiff[i + n * j]);
+            double mref = sqrt(fabs(ws->mass[i + n * i] * ws->mass[j + n * j]));
+            double kref = sqrt(fabs(ws->stiff[i + n * i] * ws->stiff[j + n * j]));
+            if ((mij > COUPLE_TOL * mref && mij > 1e-16 * mmax) || (kij > COUPLE_TOL * kref && kij > 1e-16 * kmax)) {
                 int ri = find_root(parent, i), rj = find_root(parent, j);
                 if (ri != rj) parent[ri] = rj;
             }
@@ -645,8 +651,15 @@ flex_status flex_eval(flex_ws *ws, const double *theta, unsigned want)
         if (st) { ws->nmodes = 0; return st; }
     }
     /* rigid modes exactly zero; ascending order (insertion sort: a few dozen at most) */
-    double lmax = 0;
+    /* the scale for "rigid": the largest eigenvalue, or the matrices' own stiffness-to-inertia
+     * scale when every eigenvalue is tiny (a mechanism, where roundoff is all that is left) */
+    double lmax = 0, kmax = 0;
     for (int m = 0; m < ws->nmodes; m++) lmax = fmax(lmax, fabs(ws->lambda[m]));
+    for (int a = 0; a < ws->nactive; a++) {
+        int c = ws->block_coord[a];
+        kmax = fmax(kmax, fabs(ws->stiff[c + n * c]));
+    }
+    if (mmax > 0) lmax = fmax(lmax, kmax / mmax);
     for (int m = 0; m < ws->nmodes; m++) {
         if (!isfinite(ws->lambda[m])) { ws->nmodes = 0; return ws_fail(ws, FLEX_ELAPACK, "eigenvalue not finite"); }
         if (fabs(ws->lambda[m]) <= RIGID_TOL * lmax) ws->lambda[m] = 0;
