@@ -16,7 +16,8 @@ CLI_LIBS := -lcsv -lnlopt -lplplot -lpthread $(LDLIBS)
 TEST_LIBS:= -lcmocka
 BUILD    ?= build
 DEBS     := build-essential gfortran liblapacke-dev liblapack-dev libblas-dev libcsv-dev \
-            libnlopt-dev libcmocka-dev libplplot-dev plplot-driver-cairo
+            libnlopt-dev libcmocka-dev libplplot-dev plplot-driver-cairo clang \
+            libclang-rt-14-dev valgrind
 
 # Sanitizer build: `make sanitize` builds into build-san and runs the tests there.
 SAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
@@ -30,9 +31,17 @@ MODEL_OBJ := $(MODEL_SRC:%.c=$(BUILD)/%.o) $(BUILD)/reference_arm.o
 IDENT_OBJ := $(IDENT_SRC:%.c=$(BUILD)/%.o)
 # the identification without the commands (for benchmarks and tests)
 IDENT_LIB_OBJ := $(filter-out $(BUILD)/ident/cmd_%.o,$(IDENT_OBJ))
-TESTS     := $(BUILD)/test_model $(BUILD)/test_hostile $(BUILD)/test_csvread $(BUILD)/test_cli $(BUILD)/test_fit_cli
+FUZZ_TARGETS := arm peaks sweep spec cli
+TESTS     := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_csvread \
+             $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
 
-.PHONY: all test bench deps clean sanitize help
+# Fuzzing: libFuzzer targets built with clang, ASan and UBSan into build-fuzz; `make fuzz` runs
+# each for FUZZ_TIME seconds from the seed corpus in tests/fuzz/corpus/NAME.
+FUZZ_TIME  ?= 12
+FUZZ_CFLAGS := -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=undefined -fsanitize=fuzzer-no-link
+
+.PHONY: all test bench deps clean sanitize memcheck fuzz fuzzers help
+.SECONDARY:
 all: $(BUILD)/flexid
 
 help:
@@ -41,6 +50,8 @@ help:
 	@echo "make bench      model evaluation and CLI throughput figures"
 	@echo "make deps       install the Debian packages the build and tests need (root)"
 	@echo "make sanitize   build with ASan+UBSan into build-san and run the tests"
+	@echo "make memcheck   the command-line tests under valgrind memcheck"
+	@echo "make fuzz       each libFuzzer target for FUZZ_TIME seconds (default 12)"
 	@echo "make clean      remove build outputs"
 
 $(BUILD)/%.o: %.c
@@ -63,15 +74,25 @@ $(BUILD)/libflexmodel.a: $(MODEL_OBJ)
 $(BUILD)/flexid: $(BUILD)/ident/main.o $(IDENT_OBJ) $(BUILD)/libflexmodel.a
 	$(CC) $(CFLAGS) -o $@ $^ $(CLI_LIBS)
 
-$(BUILD)/test_model: $(BUILD)/tests/test_model.o $(BUILD)/libflexmodel.a
-	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) $(LDLIBS)
-$(BUILD)/test_hostile: $(BUILD)/tests/test_hostile.o $(BUILD)/libflexmodel.a
+MODEL_TESTS := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile
+$(MODEL_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/libflexmodel.a
 	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) $(LDLIBS)
 $(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/ident/csvread.o
 	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) -lcsv
 # black-box tests of the command line: they run $(BUILD)/flexid and link nothing of ours
-$(BUILD)/test_%cli: $(BUILD)/tests/test_%cli.o
+CLI_TESTS := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli
+$(CLI_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o
 	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) -lm
+# fuzz targets: as replay tests (every seed and regression input, in `make test`) and as fuzzers
+$(BUILD)/tests/fuzz/replay_%.o: tests/fuzz/replay.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) -DFUZZ_NAME=$* $(WARN) $(CFLAGS) -c $< -o $@
+$(BUILD)/replay_%: $(BUILD)/tests/fuzz/fuzz_%.o $(BUILD)/tests/fuzz/replay_%.o $(IDENT_OBJ) $(BUILD)/libflexmodel.a
+	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) $(CLI_LIBS)
+$(BUILD)/fuzz_%: $(BUILD)/tests/fuzz/fuzz_%.o $(IDENT_OBJ) $(BUILD)/libflexmodel.a
+	$(CC) $(CFLAGS) -fsanitize=fuzzer -o $@ $^ $(CLI_LIBS)
+fuzzers: $(FUZZ_TARGETS:%=$(BUILD)/fuzz_%)
+
 $(BUILD)/bench_model: $(BUILD)/bench/bench_model.o $(BUILD)/libflexmodel.a
 	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
 $(BUILD)/bench_fit: $(BUILD)/bench/bench_fit.o $(IDENT_LIB_OBJ) $(BUILD)/libflexmodel.a
@@ -88,11 +109,23 @@ bench: $(BUILD)/flexid $(BUILD)/bench_model $(BUILD)/bench_fit
 sanitize:
 	$(MAKE) BUILD=build-san CFLAGS="$(SAN_FLAGS)" test
 
+# valgrind memcheck of the command-line tests: valgrind sees writes past a buffer inside LAPACK,
+# which ASan cannot (LAPACK is not instrumented). Any error or leak makes flexid exit 99.
+memcheck: $(BUILD)/flexid $(CLI_TESTS)
+	printf '#!/bin/sh\nexec valgrind -q --error-exitcode=99 --leak-check=full --errors-for-leak-kinds=definite,indirect %s "$$@"\n' \
+	    "$(CURDIR)/$(BUILD)/flexid" > $(BUILD)/flexid-memcheck
+	chmod +x $(BUILD)/flexid-memcheck
+	FLEXID=$(BUILD)/flexid-memcheck sh tests/run.sh $(CLI_TESTS)
+
+fuzz:
+	$(MAKE) BUILD=build-fuzz CC=clang CFLAGS="$(FUZZ_CFLAGS)" fuzzers
+	sh tests/fuzz/run.sh build-fuzz $(FUZZ_TIME) $(FUZZ_TARGETS)
+
 deps:
 	apt-get update -qq
 	DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(DEBS)
 
 clean:
-	rm -rf build build-san
+	rm -rf build build-san build-fuzz
 
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

@@ -89,6 +89,7 @@ int cmd_bode(int argc, char **argv)
     if (!o.at) return cli_error("bode: --at TH1,TH2,TH3 is required");
     if (!input || !outputs) return cli_error("bode: --input tauJ and --output NAME are required");
     if (w0 > 0 && w1 > 0 && !(w0 < w1)) return cli_error("bode: --from must be below --to");
+    if (measured && !plot) return cli_error("bode: --measured draws a sweep on the plot: give --plot FILE too");
 
     flex_arm *arm = cli_load_arm(&o);
     if (!arm) return EXIT_USAGE;

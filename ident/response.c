@@ -61,13 +61,17 @@ int ident_response(const flex_ws *ws, const flex_arm *arm, int joint, const char
         scale += rn * pn * bn;
     }
     if (!(couple > 1e-12 * scale)) {
-        snprintf(err, errlen, "output %s does not respond to tau%d here (decoupled: another family, or locked)", name, joint);
+        snprintf(err, errlen, "%s does not respond to tau%d here (decoupled: another family, or locked)", name, joint);
         return -1;
     }
     double *re = malloc(2 * (size_t)nw * sizeof *re);
     if (!re) { snprintf(err, errlen, "out of memory"); return -1; }
     double *im = re + nw;
-    flex_frf(ws, row, b, zeta, nw, w, re, im);
+    if (flex_frf(ws, row, b, zeta, nw, w, re, im) != FLEX_OK) {
+        snprintf(err, errlen, "%s: a frequency of the grid is exactly an undamped natural frequency (use --zeta > 0)", name);
+        free(re);
+        return -1;
+    }
     for (int k = 0; k < nw; k++) {
         double s = accel ? -w[k] * w[k] : 1;   /* acceleration = -w^2 displacement */
         mag[k] = hypot(re[k], im[k]) * fabs(s);

@@ -156,7 +156,9 @@ flex_status flex_body_directions(const flex_ws *ws, int b, double tangential[3],
 /* Receptance from the generalized force vector b (length ncoords) to the output row c, by
  * modal superposition over the modes of the last evaluation (made with FLEX_WANT_SHAPES):
  * H(w) = sum_r (c phi_r)(phi_r^T b) / (lambda_r - w^2 + 2 i zeta w_r w), modal damping zeta
- * for every flexible mode. Frequencies w[nw] > 0 in model units; re, im receive H. */
+ * for every flexible mode. Frequencies w[nw] > 0 and finite in model units (FLEX_EINVAL
+ * otherwise); re, im receive H. FLEX_EVALUE if zeta = 0 and some w is exactly a natural
+ * frequency (the response is unbounded there). */
 flex_status flex_frf(const flex_ws *ws, const double *c, const double *b, double zeta, int nw,
                      const double *w, double *re, double *im);
 

@@ -56,14 +56,20 @@ flex_status flex_frf(const flex_ws *ws, const double *c, const double *b, double
         for (int i = 0; i < n; i++) { cp += c[i] * phi[i]; pb += phi[i] * b[i]; }
         gain[r] = cp * pb;
     }
+    for (int k = 0; k < nw; k++)
+        if (!(w[k] > 0) || !isfinite(w[k])) return FLEX_EINVAL;
     for (int k = 0; k < nw; k++) {
         double hr = 0, hi = 0, w2 = w[k] * w[k];
         for (int r = 0; r < nm; r++) {
             double wr = lambda[r] > 0 ? sqrt(lambda[r]) : 0;
-            double a = lambda[r] - w2, d = 2 * zeta * wr * w[k], den = a * a + d * d;
-            if (den == 0) continue;   /* undamped, exactly at resonance: the sum is unbounded */
-            hr += gain[r] * a / den;
-            hi -= gain[r] * d / den;
+            double a = lambda[r] - w2, d = 2 * zeta * wr * w[k];
+            /* gain / (a + i d), scaled so that neither a^2 nor d^2 under- or overflows (a rigid
+             * mode at a tiny w is -gain / w^2, not lost) */
+            double s = fmax(fabs(a), fabs(d));
+            if (s == 0) return FLEX_EVALUE;   /* undamped, exactly at a natural frequency */
+            double as = a / s, ds = d / s, den = as * as + ds * ds;
+            hr += gain[r] / s * as / den;
+            hi -= gain[r] / s * ds / den;
         }
         re[k] = hr;
         im[k] = hi;
