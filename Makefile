@@ -40,7 +40,7 @@ TESTS     := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD
 FUZZ_TIME  ?= 12
 FUZZ_CFLAGS := -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=undefined -fsanitize=fuzzer-no-link
 
-.PHONY: all test bench deps clean sanitize memcheck fuzz fuzzers help
+.PHONY: all test bench deps clean sanitize memcheck limits fuzz fuzzers help
 .SECONDARY:
 all: $(BUILD)/flexid
 
@@ -51,6 +51,7 @@ help:
 	@echo "make deps       install the Debian packages the build and tests need (root)"
 	@echo "make sanitize   build with ASan+UBSan into build-san and run the tests"
 	@echo "make memcheck   the command-line tests under valgrind memcheck"
+	@echo "make limits     a 1,000,000-row configurations file, a 10,000-peak fit"
 	@echo "make fuzz       each libFuzzer target for FUZZ_TIME seconds (default 12)"
 	@echo "make clean      remove build outputs"
 
@@ -116,6 +117,9 @@ memcheck: $(BUILD)/flexid $(CLI_TESTS)
 	    "$(CURDIR)/$(BUILD)/flexid" > $(BUILD)/flexid-memcheck
 	chmod +x $(BUILD)/flexid-memcheck
 	FLEXID=$(BUILD)/flexid-memcheck sh tests/run.sh $(CLI_TESTS)
+
+limits: $(BUILD)/flexid
+	sh tests/limits.sh $(BUILD)/flexid
 
 fuzz:
 	$(MAKE) BUILD=build-fuzz CC=clang CFLAGS="$(FUZZ_CFLAGS)" fuzzers
