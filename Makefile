@@ -108,13 +108,14 @@ bench: $(BUILD)/flexid $(BUILD)/bench_model $(BUILD)/bench_fit
 	$(BUILD)/bench_fit $(BUILD)/flexid
 
 sanitize:
-	$(MAKE) BUILD=build-san CFLAGS="$(SAN_FLAGS)" test
+	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp UBSAN_OPTIONS=print_stacktrace=1 \
+	    $(MAKE) BUILD=build-san CFLAGS="$(SAN_FLAGS)" test
 
 # valgrind memcheck of the command-line tests: valgrind sees writes past a buffer inside LAPACK,
 # which ASan cannot (LAPACK is not instrumented). Any error or leak makes flexid exit 99.
 memcheck: $(BUILD)/flexid $(CLI_TESTS)
-	printf '#!/bin/sh\nexec valgrind -q --error-exitcode=99 --leak-check=full --errors-for-leak-kinds=definite,indirect %s "$$@"\n' \
-	    "$(CURDIR)/$(BUILD)/flexid" > $(BUILD)/flexid-memcheck
+	printf '#!/bin/sh\nexec valgrind -q --error-exitcode=99 --leak-check=full --show-leak-kinds=definite,indirect --errors-for-leak-kinds=definite,indirect --suppressions=%s %s "$$@"\n' \
+	    "$(CURDIR)/tests/valgrind.supp" "$(CURDIR)/$(BUILD)/flexid" > $(BUILD)/flexid-memcheck
 	chmod +x $(BUILD)/flexid-memcheck
 	FLEXID=$(BUILD)/flexid-memcheck sh tests/run.sh $(CLI_TESTS)
 
@@ -123,7 +124,7 @@ limits: $(BUILD)/flexid
 
 fuzz:
 	$(MAKE) BUILD=build-fuzz CC=clang CFLAGS="$(FUZZ_CFLAGS)" fuzzers
-	sh tests/fuzz/run.sh build-fuzz $(FUZZ_TIME) $(FUZZ_TARGETS)
+	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp sh tests/fuzz/run.sh build-fuzz $(FUZZ_TIME) $(FUZZ_TARGETS)
 
 deps:
 	apt-get update -qq
