@@ -11,6 +11,7 @@
 #include "spec.h"
 
 #include <getopt.h>
+#include <nlopt.h>
 #include <math.h>
 #include <signal.h>
 #include <stdlib.h>
@@ -249,14 +250,17 @@ static void print_report(const flex_arm *arm, const ident_data *d, const ident_f
     printf("\nSingular values of the weighted sensitivity matrix d(residual)/d(ln p):");
     for (int j = 0; j < o->nfree; j++) printf(" %.4g", r->sv[j]);
     if (r->sv[o->nfree - 1] > 0) printf("  (condition number %.3g)", r->sv[0] / r->sv[o->nfree - 1]);
-    printf("\n\nSearch: %d model evaluations in %d objective calls; best from start %d (%s), NLopt status %d\n",
+    printf("\n\nSearch: %d model evaluations in %d objective calls; best from start %d (%s), NLopt: %s\n",
            r->evaluations, r->objective_calls, r->best_start + 1, r->best_start ? "Halton point" : "initial point",
-           r->nlopt_status);
+           nlopt_result_to_string((nlopt_result)r->nlopt_status));
 
     /* warnings, in plain words */
     int nw = 0;
     printf("\nWarnings\n");
     if (r->stopped) { printf("- interrupted: these are the best parameters found before the stop\n"); nw++; }
+    else if (r->nlopt_status < 0)   /* e.g. roundoff-limited: the point is the best seen, maybe not a minimum */
+        printf("- the best search ended with NLopt's %s: the optimum may be imprecise\n",
+               nlopt_result_to_string((nlopt_result)r->nlopt_status)), nw++;
     if (r->unpaired) { printf("- %d peak%s could not be paired with a model mode\n", r->unpaired, r->unpaired > 1 ? "s" : ""); nw++; }
     if (r->dof <= 0) { printf("- no more paired peaks than free parameters: the fit can match anything, no statistics\n"); nw++; }
     for (int i = 0; i < o->nfree; i++) {

@@ -1,7 +1,7 @@
 #!/bin/sh
 # limits.sh FLEXID: resource limits (issue: hardening). A 1,000,000-row configurations file
 # streams through `freq --configs` under a 256 MB address-space limit; a fit on about 10,000
-# peaks completes. Ends with "N passed, N failed".
+# peaks completes; Ctrl-C stops a long search with a report. Ends with "N passed, N failed".
 set -u
 bin=${1:-build/flexid}
 dir=$(mktemp -d)
@@ -22,6 +22,15 @@ peaks=$(grep -vc '^#' "$dir/many.csv")
 unpaired=$(awk -F, 'NR > 1 && $8 == "" { n++ } END { print n + 0 }' "$dir/r.csv")
 [ $rc -eq 0 ] && [ $rc2 -eq 0 ] && [ "$unpaired" -eq 0 ] && [ "$peaks" -gt 10000 ]
 check $? "fit on $((peaks - 1)) peaks completes (exit $rc2, $unpaired unpaired)"
+
+# Ctrl-C during a long multi-start search: the best point so far is reported, exit 0.
+"$bin" fit datasets/table3.csv --starts 100000 > "$dir/int.txt" 2> "$dir/int.err" &
+pid=$!
+sleep 1
+kill -INT $pid
+wait $pid; rc=$?
+[ $rc -eq 0 ] && grep -q "^- interrupted" "$dir/int.txt" && grep -q "^after: RMS" "$dir/int.txt" && ! grep -qi nan "$dir/int.txt"
+check $? "SIGINT stops a 100000-start fit and reports the best point (exit $rc)"
 
 echo "$passed passed, $failed failed"
 [ $failed -eq 0 ]
