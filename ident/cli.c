@@ -200,3 +200,39 @@ int cli_parse_locks(const char *s, int njoints, unsigned *mask, char *err, size_
     }
     return 0;
 }
+
+double cli_unit_factor(const cli_model_opts *o, const flex_arm *arm)
+{
+    double omega = flex_arm_omega(arm);
+    if (strcmp(o->unit_name, "hz") == 0) return omega / (2 * 3.14159265358979323846);
+    return strcmp(o->unit_name, "rad/s") == 0 ? omega : 1;
+}
+
+const char *cli_unit_label(const cli_model_opts *o)
+{
+    return strcmp(o->unit_name, "norm") == 0 ? "normalized, x omega" : o->unit_name;
+}
+
+void cli_format_locks(unsigned mask, int njoints, char *buf, size_t len)
+{
+    size_t k = 0;
+    buf[0] = '\0';
+    for (int j = 0; j < njoints && k < len; j++)
+        if (mask >> j & 1u) {
+            int w = snprintf(buf + k, len - k, "%s%d", k ? " " : "", j + 1);
+            if (w < 0) break;
+            k += (size_t)w;
+        }
+}
+
+int cli_parse_input(const char *s, int njoints, int *joint, char *err, size_t errlen)
+{
+    char *end;
+    long j = strncmp(s, "tau", 3) == 0 && s[3] ? strtol(s + 3, &end, 10) : 0;
+    if (j < 1 || j > njoints || *end) {
+        snprintf(err, errlen, "%s: expected tau1 ... tau%d", s, njoints);
+        return -1;
+    }
+    *joint = (int)j;
+    return 0;
+}

@@ -49,6 +49,17 @@ int cli_apply_set(flex_arm *arm, const char *assignment, char *err, size_t errle
 int cli_parse_angles(const char *s, int njoints, double *deg, char *err, size_t errlen);
 /* Parse a lock list ("2,3" or "2 3"; empty = none) into a bit set; 0 ok, -1 with message. */
 int cli_parse_locks(const char *s, int njoints, unsigned *mask, char *err, size_t errlen);
+/* Multiplier from model frequency units to --unit (1, omega or omega / 2 pi), and the axis
+ * label of that unit. */
+double cli_unit_factor(const cli_model_opts *o, const flex_arm *arm);
+const char *cli_unit_label(const cli_model_opts *o);
+/* Joint lock set as the `lock` column writes it ("2 3"). */
+void cli_format_locks(unsigned mask, int njoints, char *buf, size_t len);
+/* "tauJ" into the joint number J (1..njoints); 0 ok, -1 with a message. */
+int cli_parse_input(const char *s, int njoints, int *joint, char *err, size_t errlen);
+/* Degrees to radians. */
+static inline double cli_rad(double deg) { return deg * (3.14159265358979323846 / 180); }
+
 /* Parse a finite number (the whole string); 0 ok, -1 not one. */
 int cli_parse_double(const char *s, double *v);
 

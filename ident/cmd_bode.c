@@ -100,25 +100,20 @@ int cmd_bode(int argc, char **argv)
     unsigned locks = 0;
     flex_ws *ws = flex_ws_new(arm);
     ident_sweep *meas = NULL;
-    long jin = 0;
+    int jin = 0;
     if (!ws) { cli_error("out of memory"); goto done; }
     if (cli_parse_angles(o.at, nj, deg, err, sizeof err)) { cli_error("--at %s", err); goto done; }
     if (o.lock && cli_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
-    if (strncmp(input, "tau", 3) != 0 || (jin = strtol(input + 3, &end, 10), *end) || jin < 1 || jin > nj) {
-        cli_error("--input %s: expected tau1 ... tau%d", input, nj);
-        goto done;
-    }
+    if (cli_parse_input(input, nj, &jin, err, sizeof err)) { cli_error("--input %s", err); goto done; }
     snprintf(outbuf, sizeof outbuf, "%s", outputs);
     for (char *t = strtok(outbuf, ","); t; t = strtok(NULL, ",")) {
         if (nout == MAX_OUTPUTS) { cli_error("--output: at most %d outputs", MAX_OUTPUTS); goto done; }
         names[nout++] = t;
     }
     if (nout == 0) { cli_error("--output: no name given"); goto done; }
-    double omega = flex_arm_omega(arm);
-    double unit = strcmp(o.unit_name, "hz") == 0 ? omega / (2 * 3.14159265358979323846)
-                  : strcmp(o.unit_name, "rad/s") == 0 ? omega : 1;
+    double unit = cli_unit_factor(&o, arm);
     if (measured && !(meas = ident_sweep_read(measured, unit, err, sizeof err))) { cli_error("--measured %s", err); goto done; }
-    for (int j = 0; j < nj; j++) th[j] = deg[j] * (3.14159265358979323846 / 180);
+    for (int j = 0; j < nj; j++) th[j] = cli_rad(deg[j]);
     flex_ws_set_locks(ws, locks);
     if (flex_eval(ws, th, FLEX_WANT_SHAPES) != FLEX_OK) { rc = EXIT_COMPUTE; cli_error("%s", flex_ws_errmsg(ws)); goto done; }
     double d0, d1;
@@ -133,7 +128,7 @@ int cmd_bode(int argc, char **argv)
     if (!w || !mag || !ph) { cli_error("out of memory"); goto done; }
     ident_log_grid(w0, w1, n, w);
     for (int k = 0; k < nout; k++)
-        if (ident_response(ws, arm, (int)jin, names[k], zeta, n, w, &mag[(size_t)n * (size_t)k],
+        if (ident_response(ws, arm, jin, names[k], zeta, n, w, &mag[(size_t)n * (size_t)k],
                            &ph[(size_t)n * (size_t)k], err, sizeof err)) {
             cli_error("--output %s", err);
             goto done;
@@ -179,7 +174,7 @@ int cmd_bode(int argc, char **argv)
         char title[256], xl[64];
         snprintf(title, sizeof title, "Bode: response to %s at th = %s deg, zeta = %g%s", input, o.at, zeta,
                  locks ? ", joints locked" : "");
-        snprintf(xl, sizeof xl, "frequency [%s]", strcmp(o.unit_name, "norm") == 0 ? "normalized, x omega" : o.unit_name);
+        snprintf(xl, sizeof xl, "frequency [%s]", cli_unit_label(&o));
         plot_panel panels[2] = {
             { title, xl, "magnitude [dB]", 1, 0, nm, ms, 0 },
             { "phase", xl, "phase [deg]", 1, 0, np, ps, 0 },

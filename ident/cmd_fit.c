@@ -322,7 +322,7 @@ static void write_residuals(FILE *fp, const ident_data *d, const ident_residual 
 
 /* Predicted against measured, and relative residuals by configuration, before and after. */
 static int plot_fit(const char *path, const ident_data *d, const ident_residual *before, const ident_residual *after,
-                    double unit, const char *unit_name, char *err, size_t errlen)
+                    double unit, const cli_model_opts *m, char *err, size_t errlen)
 {
     int n = d->npeaks, rc = -1;
     double *buf = malloc(8 * (size_t)n * sizeof *buf);
@@ -347,9 +347,9 @@ static int plot_fit(const char *path, const ident_data *d, const ident_residual 
     }
     double dx[2] = { diag[0], diag[1] }, zx[2] = { 0.5, d->nconfigs + 0.5 }, zy[2] = { 0, 0 };
     char xl[96], yl[96], t1[300];
-    const char *u = strcmp(unit_name, "norm") == 0 ? "normalized, x omega" : unit_name;
+    const char *u = cli_unit_label(m);
     snprintf(xl, sizeof xl, "measured frequency [%s]", u);
-    snprintf(yl, sizeof yl, "predicted [%s]", strcmp(unit_name, "norm") == 0 ? "normalized" : unit_name);
+    snprintf(yl, sizeof yl, "predicted [%s]", strcmp(m->unit_name, "norm") == 0 ? "normalized" : m->unit_name);
     snprintf(t1, sizeof t1, "Fit to %s: predicted against measured", d->path);
     plot_series s1[3] = {
         { "measured = predicted", 2, dx, dx, PLOT_GREY, PLOT_DASHED },
@@ -466,9 +466,7 @@ int cmd_fit(int argc, char **argv)
     ident_out pout = { 0 }, rout = { 0 };   /* opened first: an unwritable path fails early */
     ident_fit_options o;
     ident_fit_defaults(&o);
-    double omega = flex_arm_omega(arm), initial[IDENT_MAX_FREE];
-    double unit = strcmp(a.m.unit_name, "hz") == 0 ? omega / (2 * 3.14159265358979323846)
-                  : strcmp(a.m.unit_name, "rad/s") == 0 ? omega : 1;
+    double initial[IDENT_MAX_FREE], unit = cli_unit_factor(&a.m, arm);
 
     /* free parameters and their bounds */
     char list[512];
@@ -561,7 +559,7 @@ int cmd_fit(int argc, char **argv)
     if (!a.quiet) print_report(arm, d, &o, initial, before, after, &s0, &r, unit, a.m.unit_name);
     if (a.cv && !a.quiet) cross_validate(arm, d, &o, after, unit);
     rc = EXIT_OK;
-    if (a.plot && plot_fit(a.plot, d, before, after, unit, a.m.unit_name, err, sizeof err)) rc = cli_error("--plot %s", err);
+    if (a.plot && plot_fit(a.plot, d, before, after, unit, &a.m, err, sizeof err)) rc = cli_error("--plot %s", err);
     if (pout.fp) write_params(pout.fp, arm, &o, initial, &r);
     if (rout.fp) write_residuals(rout.fp, d, after, unit);
     if (pout.fp && ident_out_commit(&pout, err, sizeof err)) rc = cli_error("%s", err);

@@ -106,7 +106,7 @@ static int plot_sweep(const freq_run *r, const char *path, const char *xlabel, c
         off += n;
     }
     char ylabel[64];
-    snprintf(ylabel, sizeof ylabel, "frequency [%s]", strcmp(r->o->unit_name, "norm") == 0 ? "normalized, x omega" : r->o->unit_name);
+    snprintf(ylabel, sizeof ylabel, "frequency [%s]", cli_unit_label(r->o));
     plot_panel panel = { "Natural frequencies along the sweep (modes tracked by shape)", xlabel, ylabel, 0, 0, ns, series, 0 };
     rc = plot_panels(path, 1, &panel, err, errlen);
 done:
@@ -133,7 +133,7 @@ static void print_header(const freq_run *r)
 static int run_config(freq_run *r, const char *id, const double *deg, unsigned locks)
 {
     double th[FLEX_MAX_JOINTS];
-    for (int j = 0; j < r->njoints; j++) th[j] = deg[j] * (3.14159265358979323846 / 180);
+    for (int j = 0; j < r->njoints; j++) th[j] = cli_rad(deg[j]);
     if (flex_ws_set_locks(r->ws, locks | r->base_locks) != FLEX_OK)
         return cli_error("%s", flex_ws_errmsg(r->ws));
     if (flex_eval(r->ws, th, r->tracker ? FLEX_WANT_SHAPES : 0) != FLEX_OK) {
@@ -272,9 +272,7 @@ static int freq_main(int argc, char **argv, int sweep)
     char xlabel[96] = "configuration (row of the --configs file)";
     if (!(r.arm = cli_load_arm(&o))) return EXIT_USAGE;
     r.njoints = flex_arm_njoints(r.arm);
-    double omega = flex_arm_omega(r.arm);
-    r.unit = strcmp(o.unit_name, "hz") == 0 ? omega / (2 * 3.14159265358979323846)
-             : strcmp(o.unit_name, "rad/s") == 0 ? omega : 1;
+    r.unit = cli_unit_factor(&o, r.arm);
     if (o.lock && cli_parse_locks(o.lock, r.njoints, &r.base_locks, err, sizeof err)) {
         rc = cli_error("--lock %s", err);
         goto done;

@@ -49,7 +49,7 @@ int cmd_kin(int argc, char **argv)
     double deg[FLEX_MAX_JOINTS], th[FLEX_MAX_JOINTS], q[FLEX_MAX_COORDS] = { 0 };
     char err[256];
     if (cli_parse_angles(o.at, nj, deg, err, sizeof err)) { rc = cli_error("--at %s", err); goto done; }
-    for (int j = 0; j < nj; j++) th[j] = deg[j] * (3.14159265358979323846 / 180);
+    for (int j = 0; j < nj; j++) th[j] = cli_rad(deg[j]);
     for (int i = 0; i < ndefl; i++) {
         const char *eq = strchr(defl[i], '=');
         char name[64];

@@ -119,9 +119,7 @@ int cmd_map(int argc, char **argv)
     if (nj < 3) { cli_error("map: the arm has %d joints; the map varies joints 2 and 3", nj); goto done; }
     if (o.at && cli_parse_angles(o.at, nj, deg, err, sizeof err)) { cli_error("--at %s", err); goto done; }
     if (o.lock && cli_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
-    double omega = flex_arm_omega(arm);
-    double unit = strcmp(o.unit_name, "hz") == 0 ? omega / (2 * 3.14159265358979323846)
-                  : strcmp(o.unit_name, "rad/s") == 0 ? omega : 1;
+    double unit = cli_unit_factor(&o, arm);
     x = malloc((size_t)n2 * sizeof *x);
     y = malloc((size_t)n3 * sizeof *y);
     z = malloc((size_t)n2 * (size_t)n3 * sizeof *z);
@@ -134,7 +132,7 @@ int cmd_map(int argc, char **argv)
         for (long j = 0; j < n3; j++) {
             deg[1] = x[i];
             deg[2] = y[j];
-            for (int k = 0; k < nj; k++) th[k] = deg[k] * (3.14159265358979323846 / 180);
+            for (int k = 0; k < nj; k++) th[k] = cli_rad(deg[k]);
             if (flex_eval(ws, th, want) != FLEX_OK) {
                 rc = EXIT_COMPUTE;
                 cli_error("th2 = %g, th3 = %g: %s", x[i], y[j], flex_ws_errmsg(ws));
@@ -150,7 +148,7 @@ int cmd_map(int argc, char **argv)
             }
             z[i + n2 * j] = pick(ws, mode, track, ids, family) * unit;
         }
-    const char *what_unit = strcmp(o.unit_name, "norm") == 0 ? "normalized, x omega" : o.unit_name;
+    const char *what_unit = cli_unit_label(&o);
     if (plot) {
         char title[160], zl[96];
         if (track) snprintf(title, sizeof title, "Workspace map: tracked mode %ld", track);

@@ -82,9 +82,8 @@ int cmd_peaks(int argc, char **argv)
     printf("config");
     for (int j = 0; j < nj; j++) printf(",theta%d_deg", j + 1);
     printf(",family,freq,sigma,lock,zeta,prominence_db\n");
-    char lockcol[3 * FLEX_MAX_JOINTS + 1] = "";
-    for (int j = 0, k = 0; j < nj; j++)
-        if (locks >> j & 1u) k += snprintf(lockcol + k, sizeof lockcol - (size_t)k, "%s%d", k ? " " : "", j + 1);
+    char lockcol[3 * FLEX_MAX_JOINTS + 1];
+    cli_format_locks(locks, nj, lockcol, sizeof lockcol);
     for (int i = 0; i < n; i++) {
         printf("%s", config);
         for (int j = 0; j < nj; j++) printf(",%.10g", deg[j]);

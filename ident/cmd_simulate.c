@@ -60,20 +60,17 @@ static void print_command(FILE *fp, int argc, char **argv)
 static int write_sweep(FILE *fp, const flex_arm *arm, flex_ws *ws, const cli_model_opts *o, const sweep_args *sa,
                        unsigned locks, double noise, unsigned long long seed)
 {
-    char err[1024], *end;
+    char err[1024];
     int nj = flex_arm_njoints(arm);
     double deg[FLEX_MAX_JOINTS], th[FLEX_MAX_JOINTS];
-    long jin;
+    int jin;
     if (!o->at || !sa->input || !sa->output) return cli_error("simulate --sweep: --at, --input and --output are required");
     if (cli_parse_angles(o->at, nj, deg, err, sizeof err)) return cli_error("--at %s", err);
-    if (strncmp(sa->input, "tau", 3) != 0 || (jin = strtol(sa->input + 3, &end, 10), *end) || jin < 1 || jin > nj)
-        return cli_error("--input %s: expected tau1 ... tau%d", sa->input, nj);
-    for (int j = 0; j < nj; j++) th[j] = deg[j] * (3.14159265358979323846 / 180);
+    if (cli_parse_input(sa->input, nj, &jin, err, sizeof err)) return cli_error("--input %s", err);
+    for (int j = 0; j < nj; j++) th[j] = cli_rad(deg[j]);
     flex_ws_set_locks(ws, locks);
     if (flex_eval(ws, th, FLEX_WANT_SHAPES) != FLEX_OK) { cli_error("%s", flex_ws_errmsg(ws)); return EXIT_COMPUTE; }
-    double omega = flex_arm_omega(arm), w0, w1;
-    double unit = strcmp(o->unit_name, "hz") == 0 ? omega / (2 * 3.14159265358979323846)
-                  : strcmp(o->unit_name, "rad/s") == 0 ? omega : 1;
+    double w0, w1, unit = cli_unit_factor(o, arm);
     ident_default_band(ws, &w0, &w1);
     if (sa->from > 0) w0 = sa->from / unit;
     if (sa->to > 0) w1 = sa->to / unit;
@@ -83,7 +80,7 @@ static int write_sweep(FILE *fp, const flex_arm *arm, flex_ws *ws, const cli_mod
     if (!w) return cli_error("out of memory");
     double *mag = w + n, *ph = w + 2 * n;
     ident_log_grid(w0, w1, n, w);
-    if (ident_response(ws, arm, (int)jin, sa->output, sa->zeta, n, w, mag, ph, err, sizeof err)) {
+    if (ident_response(ws, arm, jin, sa->output, sa->zeta, n, w, mag, ph, err, sizeof err)) {
         free(w);
         return cli_error("--output %s", err);
     }
@@ -213,9 +210,8 @@ int cmd_simulate(int argc, char **argv)
     fprintf(fp, "# frequencies in model units (multiples of omega = %.10g rad/s)\nconfig", flex_arm_omega(arm));
     for (int j = 0; j < nj; j++) fprintf(fp, ",theta%d_deg", j + 1);
     fprintf(fp, ",family,freq,sigma,lock\n");
-    char lockcol[3 * FLEX_MAX_JOINTS + 1] = "";
-    for (int j = 0, k = 0; j < nj; j++)
-        if (locks >> j & 1u) k += snprintf(lockcol + k, sizeof lockcol - (size_t)k, "%s%d", k ? " " : "", j + 1);
+    char lockcol[3 * FLEX_MAX_JOINTS + 1];
+    cli_format_locks(locks, nj, lockcol, sizeof lockcol);
 
     uint64_t state = seed;
     for (long i = 0; i < nconf && rc == EXIT_OK; i++) {
@@ -223,7 +219,7 @@ int cmd_simulate(int argc, char **argv)
         for (int j = 0; j < nj; j++) {
             double span = j == 0 ? 180 : 150;
             deg[j] = (double)(long)((ident_rng_uniform(&state) * 2 - 1) * span * 1e4) / 1e4;
-            th[j] = deg[j] * (3.14159265358979323846 / 180);
+            th[j] = cli_rad(deg[j]);
         }
         if (flex_eval(ws, th, 0) != FLEX_OK) {
             rc = EXIT_COMPUTE;
