@@ -386,12 +386,15 @@ static void split_blocks(flex_ws *ws)
         for (int b = 0; b < a; b++) {
             int i = active[a], j = active[b];
             double mij = fabs(ws->mass[i + n * j]), kij = fabs(ws->stiff[i + n * j]);
-            double mref = sqrt(fabs(ws->mass[i + n * i] * ws->mass[j + n * j]));
-            double kref = sqrt(fabs(ws->stiff[i + n * i] * ws->stiff[j + n * j]));
-            if ((mij > COUPLE_TOL * mref && mij > 1e-16 * mmax) || (kij > COUPLE_TOL * kref && kij > 1e-16 * kmax)) {
-                int ri = find_root(parent, i), rj = find_root(parent, j);
-                if (ri != rj) parent[ri] = rj;
-            }
+            if (mij == 0 && kij == 0) continue;   /* most pairs: structurally uncoupled */
+            int ri = find_root(parent, i), rj = find_root(parent, j);
+            if (ri == rj) continue;               /* joined already: no need to look closer */
+            /* squared comparisons: no square root per pair */
+            double mref2 = fabs(ws->mass[i + n * i] * ws->mass[j + n * j]);
+            double kref2 = fabs(ws->stiff[i + n * i] * ws->stiff[j + n * j]);
+            if ((mij * mij > COUPLE_TOL * COUPLE_TOL * mref2 && mij > 1e-16 * mmax)
+                || (kij * kij > COUPLE_TOL * COUPLE_TOL * kref2 && kij > 1e-16 * kmax))
+                parent[ri] = rj;
         }
     /* blocks numbered by their first coordinate; block_coord grouped, in coordinate order */
     ws->nblocks = 0;
