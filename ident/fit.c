@@ -482,8 +482,10 @@ int ident_fit_run(flex_arm *arm, const ident_data *d, const ident_fit_options *o
         if (ms.f[s] < 1e30 && (best < 0 || ms.f[s] < ms.f[best])) best = s;
     }
     r->stopped = ident_fit_interrupted != 0;
-    if (best < 0) {
-        snprintf(err, errlen, "no finite point found%s%s", ms.err[0] ? ": " : "", ms.err);
+    if (best < 0) {   /* say why: the model failed everywhere, or NLopt itself did */
+        if (ms.err[0]) snprintf(err, errlen, "no finite point found: %s", ms.err);
+        else snprintf(err, errlen, "no finite point found (NLopt: %s)",
+                      nlopt_result_to_string((nlopt_result)ms.status[0]));
         goto done;
     }
     r->nlopt_status = ms.status[best];
