@@ -1,6 +1,9 @@
 /* cli.c: option handling shared by the flexid commands (interface.md, "Parameters"). */
 #include "cli.h"
+#include "csvread.h"
 
+#include <csv.h>
+#include <getopt.h>
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
@@ -158,7 +161,10 @@ int cli_parse_angles(const char *s, int njoints, double *deg, char *err, size_t 
                      s, njoints, njoints);
             return -1;
         }
-        if (n >= sizeof tok) n = sizeof tok - 1;
+        if (n >= sizeof tok) {
+            snprintf(err, errlen, "\"%.40s...\": angle %d is longer than %d characters", s, k + 1, (int)sizeof tok - 1);
+            return -1;
+        }
         memcpy(tok, p, n);
         tok[n] = '\0';
         if (cli_parse_double(tok, &deg[k])) {
@@ -234,5 +240,33 @@ int cli_parse_input(const char *s, int njoints, int *joint, char *err, size_t er
         return -1;
     }
     *joint = (int)j;
+    return 0;
+}
+
+void cli_csv_field(FILE *fp, const char *s)
+{
+    if (strpbrk(s, ",\"\r\n")) csv_fwrite(fp, s, strlen(s));
+    else fputs(s, fp);
+}
+
+int cli_bad_option(const char *cmd, char **argv, const char *usage)
+{
+    cli_error("%s: unknown or incomplete option %s", cmd, argv[optind - 1]);
+    fputs(usage, stderr);
+    return EXIT_USAGE;
+}
+
+void cli_print_angle_header(FILE *fp, int njoints)
+{
+    for (int j = 0; j < njoints; j++) fprintf(fp, ",theta%d_deg", j + 1);
+}
+
+int cli_angle_columns(const csvr *in, int njoints, int *col)
+{
+    for (int j = 0; j < njoints; j++) {
+        char name[32];
+        snprintf(name, sizeof name, "theta%d_deg", j + 1);
+        if ((col[j] = csvr_column(in, name)) < 0) return j + 1;
+    }
     return 0;
 }

@@ -57,6 +57,19 @@ const char *cli_unit_label(const cli_model_opts *o);
 void cli_format_locks(unsigned mask, int njoints, char *buf, size_t len);
 /* "tauJ" into the joint number J (1..njoints); 0 ok, -1 with a message. */
 int cli_parse_input(const char *s, int njoints, int *joint, char *err, size_t errlen);
+/* Report an option the command does not take, with its usage; returns EXIT_USAGE. */
+int cli_bad_option(const char *cmd, char **argv, const char *usage);
+/* The angle columns of a header: theta1_deg ... thetaN_deg (the peaks, configurations and
+ * residuals files share them); print them after a first column. */
+void cli_print_angle_header(FILE *fp, int njoints);
+/* Columns of theta1_deg ... thetaN_deg in the header row of `in` into col[]; 0 if all are
+ * there, else the number of the first joint whose column is missing. */
+struct csvr_s;
+int cli_angle_columns(const struct csvr_s *in, int njoints, int *col);
+
+/* A CSV field: as it is, or quoted (libcsv's csv_fwrite) when it holds a comma, quote or
+ * line break, so that an id read from a quoted field is written back as one field. */
+void cli_csv_field(FILE *fp, const char *s);
 /* Degrees to radians. */
 static inline double cli_rad(double deg) { return deg * (3.14159265358979323846 / 180); }
 

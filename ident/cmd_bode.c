@@ -30,7 +30,9 @@ static const char bode_usage[] =
 enum { OPT_INPUT = 2400, OPT_OUTPUT, OPT_ZETA, OPT_FROM, OPT_TO, OPT_POINTS, OPT_PLOT, OPT_MEASURED };
 enum { MAX_OUTPUTS = 8 };
 
-static double to_db(double m) { return m > 1e-20 ? 20 * log10(m) : -400; }
+/* dB of a magnitude; an exact zero (an antiresonance on a grid point) prints as -6000 dB,
+ * the floor of doubles (1e-300), rather than -inf. */
+static double to_db(double m) { return 20 * log10(fmax(m, 1e-300)); }
 
 int cmd_bode(int argc, char **argv)
 {
@@ -78,9 +80,7 @@ int cmd_bode(int argc, char **argv)
             int took = cli_model_option(&o, c, optarg);
             if (took < 0) return EXIT_USAGE;
             if (!took || c == OPT_CONFIGS) {
-                cli_error("bode: unknown or incomplete option %s", argv[optind - 1]);
-                fputs(bode_usage, stderr);
-                return EXIT_USAGE;
+                return cli_bad_option("bode", argv, bode_usage);
             }
         }
         }
@@ -114,7 +114,7 @@ int cmd_bode(int argc, char **argv)
     double unit = cli_unit_factor(&o, arm);
     if (measured && !(meas = ident_sweep_read(measured, unit, err, sizeof err))) { cli_error("--measured %s", err); goto done; }
     for (int j = 0; j < nj; j++) th[j] = cli_rad(deg[j]);
-    flex_ws_set_locks(ws, locks);
+    if (flex_ws_set_locks(ws, locks) != FLEX_OK) { cli_error("%s", flex_ws_errmsg(ws)); goto done; }
     if (flex_eval(ws, th, FLEX_WANT_SHAPES) != FLEX_OK) { rc = EXIT_COMPUTE; cli_error("%s", flex_ws_errmsg(ws)); goto done; }
     double d0, d1;
     ident_default_band(ws, &d0, &d1);

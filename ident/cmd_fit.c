@@ -64,6 +64,13 @@ typedef struct {
     int unit_given;
 } fit_args;
 
+/* The progress line on a terminal: overwritten in place. */
+static void show_progress(void *ctx, int done, int total, double best)
+{
+    (void)ctx;
+    fprintf(stderr, "\rflexid fit: start %d of %d done, best cost %.6g   ", done, total, best);
+}
+
 static void on_sigint(int sig)
 {
     (void)sig;
@@ -133,9 +140,7 @@ static int parse_args(int argc, char **argv, fit_args *a)
             int took = cli_model_option(&a->m, c, optarg);
             if (took < 0) return -1;
             if (!took || c == OPT_AT || c == OPT_LOCK || c == OPT_FORMAT) {
-                cli_error("fit: unknown or incomplete option %s", argv[optind - 1]);
-                fputs(fit_usage, stderr);
-                return -1;
+                return cli_bad_option("fit", argv, fit_usage);
             }
             if (c == OPT_UNIT) a->unit_given = 1;
         }
@@ -307,12 +312,12 @@ static void write_params(FILE *fp, const flex_arm *arm, const ident_fit_options 
 static void write_residuals(FILE *fp, const ident_data *d, const ident_residual *res, double unit)
 {
     fprintf(fp, "config");
-    for (int j = 0; j < d->njoints; j++) fprintf(fp, ",theta%d_deg", j + 1);
+    cli_print_angle_header(fp, d->njoints);
     fprintf(fp, ",family,measured,predicted,model_mode,residual_rel\n");
     for (int k = 0; k < d->npeaks; k++) {
         const ident_peak *p = &d->peaks[k];
         const ident_config *cf = &d->configs[p->config];
-        fprintf(fp, "%s", cf->id);
+        cli_csv_field(fp, cf->id);
         for (int j = 0; j < d->njoints; j++) fprintf(fp, ",%.10g", cf->deg[j]);
         fprintf(fp, ",%s,%.10g,", p->family ? (char[2]){ p->family, 0 } : "", p->freq * unit);
         if (res[k].mode) fprintf(fp, "%.10g,%d,%.8g\n", res[k].predicted * unit, res[k].mode, res[k].rel);
@@ -378,7 +383,7 @@ static int cross_validate(const flex_arm *fitted, const ident_data *d, const ide
     (void)unit;
     ident_fit_options lo = *o;
     lo.starts = 1;
-    lo.progress = 0;
+    lo.progress = NULL;
     printf("\nLeave-one-configuration-out (refit without it from the optimum, then predict it)\n"
            "%-12s %5s %12s %12s\n", "config", "peaks", "in fit", "left out");
     double sq = 0;
@@ -481,7 +486,11 @@ int cmd_fit(int argc, char **argv)
             goto done;
         }
         for (int j = 0; j < o.nfree; j++)
-            if (o.param[j] == p) { cli_error("--free: %s given twice", t); goto done; }
+            if (o.param[j] == p) {
+                if (a.free_list == spec.free_list && spec_given) cli_error("%s:%d: free: %s given twice", a.input, spec.free_line, t);
+                else cli_error("--free: %s given twice", t);
+                goto done;
+            }
         if (o.nfree == IDENT_MAX_FREE) { cli_error("--free: at most %d parameters", IDENT_MAX_FREE); goto done; }
         o.param[o.nfree] = p;
         initial[o.nfree] = flex_arm_param_value(arm, p);
@@ -490,8 +499,10 @@ int cmd_fit(int argc, char **argv)
     }
     if (o.nfree == 0) { cli_error("--free: no parameter given"); goto done; }
     for (int i = 0; i < spec.nbounds + a.nbounds; i++) {
-        char name[64];
+        char name[64], where[SPEC_PATHLEN + 32];
         double lo, hi;
+        if (i < spec.nbounds) snprintf(where, sizeof where, "%s:%d: bound", a.input, spec.bound[i].line);
+        else snprintf(where, sizeof where, "--bound");
         if (i < spec.nbounds) {
             snprintf(name, sizeof name, "%s", spec.bound[i].name);
             lo = spec.bound[i].lower;
@@ -513,12 +524,12 @@ int cmd_fit(int argc, char **argv)
         }
         int j = 0, p = flex_arm_param_index(arm, name);
         while (j < o.nfree && o.param[j] != p) j++;
-        if (p < 0 || j == o.nfree) { cli_error("bound %s: not a free parameter", name); goto done; }
+        if (p < 0 || j == o.nfree) { cli_error("%s %s: not a free parameter", where, name); goto done; }
         /* both ends must be physical: try them on a copy */
         flex_arm *probe = flex_arm_copy(arm);
         int okb = probe && flex_arm_set_index(probe, p, lo) == FLEX_OK && flex_arm_set_index(probe, p, hi) == FLEX_OK;
         if (!okb) {
-            cli_error("bound %s [%g, %g]: %s", name, lo, hi, probe ? flex_arm_errmsg(probe) : "out of memory");
+            cli_error("%s %s [%g, %g]: %s", where, name, lo, hi, probe ? flex_arm_errmsg(probe) : "out of memory");
             flex_arm_free(probe);
             goto done;
         }
@@ -532,7 +543,7 @@ int cmd_fit(int argc, char **argv)
     if (a.seed >= 0) o.seed = (unsigned long)a.seed;
     if (a.maxeval) o.maxeval = (int)a.maxeval;
     o.threads = a.threads;
-    o.progress = o.starts > 1 && isatty(STDERR_FILENO);
+    if (o.starts > 1 && isatty(STDERR_FILENO)) o.progress = show_progress;
 
     if (a.params_out && ident_out_open(&pout, a.params_out, err, sizeof err)) { cli_error("%s", err); goto done; }
     if (a.resid_out && ident_out_open(&rout, a.resid_out, err, sizeof err)) { cli_error("%s", err); goto done; }
@@ -550,7 +561,9 @@ int cmd_fit(int argc, char **argv)
     sa.sa_flags = (int)SA_RESETHAND;   /* a second Ctrl-C ends the process */
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
-    if (ident_fit_run(arm, d, &o, &r, err, sizeof err) != 0) {
+    int fit_rc = ident_fit_run(arm, d, &o, &r, err, sizeof err);
+    if (o.progress) fputc('\n', stderr);   /* end the progress line */
+    if (fit_rc != 0) {
         rc = EXIT_COMPUTE;
         cli_error("fit failed: %s", err);
         goto done;
@@ -559,11 +572,12 @@ int cmd_fit(int argc, char **argv)
     if (!a.quiet) print_report(arm, d, &o, initial, before, after, &s0, &r, unit, a.m.unit_name);
     if (a.cv && !a.quiet) cross_validate(arm, d, &o, after, unit);
     rc = EXIT_OK;
+    /* the picture first: if it cannot be written, no output file is replaced either */
     if (a.plot && plot_fit(a.plot, d, before, after, unit, &a.m, err, sizeof err)) rc = cli_error("--plot %s", err);
-    if (pout.fp) write_params(pout.fp, arm, &o, initial, &r);
-    if (rout.fp) write_residuals(rout.fp, d, after, unit);
-    if (pout.fp && ident_out_commit(&pout, err, sizeof err)) rc = cli_error("%s", err);
-    if (rout.fp && ident_out_commit(&rout, err, sizeof err)) rc = cli_error("%s", err);
+    if (rc == EXIT_OK && pout.fp) write_params(pout.fp, arm, &o, initial, &r);
+    if (rc == EXIT_OK && rout.fp) write_residuals(rout.fp, d, after, unit);
+    if (rc == EXIT_OK && pout.fp && ident_out_commit(&pout, err, sizeof err)) rc = cli_error("%s", err);
+    if (rc == EXIT_OK && rout.fp && ident_out_commit(&rout, err, sizeof err)) rc = cli_error("%s", err);
     if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the report failed");
 done:
     ident_out_abort(&pout);   /* no-ops after a commit */

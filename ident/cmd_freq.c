@@ -10,6 +10,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 enum { OPT_FROM = 2000, OPT_TO, OPT_STEPS, OPT_PLOT };
 
@@ -24,7 +25,7 @@ static const char freq_usage[] =
     "  --arm FILE        arm description (docs/arm-format.md); default: the reference arm\n"
     "  --set NAME=VALUE  override a named parameter (repeatable)\n"
     "  --at A,B,C        one configuration\n"
-    "  --configs FILE    CSV: config,theta1_deg,theta2_deg,theta3_deg[,lock]\n"
+    "  --configs FILE    CSV: config,theta1_deg,theta2_deg,theta3_deg[,lock] (- = stdin)\n"
     "  --lock J,...      lock joints (added to a row's lock column)\n"
     "  --unit U          norm (multiples of omega, default), hz or rad/s\n"
     "  --format F        table (default) or csv: config,theta*_deg,mode,family,freq\n";
@@ -120,7 +121,7 @@ static void print_header(const freq_run *r)
 {
     if (r->o->csv) {
         printf("config");
-        for (int j = 0; j < r->njoints; j++) printf(",theta%d_deg", j + 1);
+        cli_print_angle_header(stdout, r->njoints);
         printf(",mode,family,freq%s\n", r->tracker ? ",track" : "");
     } else {
         printf("%-10s", "config");
@@ -149,7 +150,7 @@ static int run_config(freq_run *r, const char *id, const double *deg, unsigned l
         char fam = (char)flex_mode_family(r->ws, m);
         if (r->keep && keep_mode(r, f, r->ids[m], fam)) return cli_error("out of memory");
         if (r->o->csv) {
-            printf("%s", id);
+            cli_csv_field(stdout, id);
             for (int j = 0; j < r->njoints; j++) printf(",%.10g", deg[j]);
             printf(",%d,%c,%.10g", m + 1, fam, f);
             if (r->tracker) printf(",%d", r->ids[m]);
@@ -170,8 +171,28 @@ static int run_config(freq_run *r, const char *id, const double *deg, unsigned l
 /* --configs: validated completely first, so bad input prints no data at all; then streamed. */
 static int run_configs_file(freq_run *r)
 {
-    char err[512];
-    csvr *in = csvr_open(r->o->configs, err, sizeof err);
+    char err[512], tmp[64] = "";
+    const char *path = r->o->configs;
+    if (strcmp(path, "-") == 0) {   /* standard input cannot be read twice: keep a copy */
+        const char *dir = getenv("TMPDIR");
+        if (!dir || !*dir || strlen(dir) > 40) dir = "/tmp";
+        snprintf(tmp, sizeof tmp, "%s/flexid-configs-XXXXXX", dir);
+        int fd = mkstemp(tmp);
+        FILE *fp = fd >= 0 ? fdopen(fd, "wb") : NULL;
+        char buf[1 << 15];
+        size_t n;
+        int ok = fp != NULL;
+        while (ok && (n = fread(buf, 1, sizeof buf, stdin)) > 0) ok = fwrite(buf, 1, n, fp) == n;
+        ok = ok && !ferror(stdin);
+        if (fp && fclose(fp) != 0) ok = 0;
+        if (!ok) {
+            if (fd >= 0) unlink(tmp);
+            return cli_error("<stdin>: cannot keep a copy of the configurations in %s", tmp);
+        }
+        path = tmp;
+    }
+    csvr *in = csvr_open(path, err, sizeof err);
+    if (tmp[0]) unlink(tmp);   /* the open file stays readable */
     if (!in) return cli_error("%s", err);
     int rc = EXIT_OK, col[FLEX_MAX_JOINTS], cid, clock, ncols = 0;
     for (int pass = 0; pass < 2 && rc == EXIT_OK; pass++) {
@@ -182,13 +203,8 @@ static int run_configs_file(freq_run *r)
         ncols = csvr_nfields(in);
         cid = csvr_column(in, "config");
         clock = csvr_column(in, "lock");
-        for (int j = 0; j < r->njoints; j++) {
-            char name[32];
-            snprintf(name, sizeof name, "theta%d_deg", j + 1);
-            col[j] = csvr_column(in, name);
-            if (col[j] < 0) { rc = cli_error("%s:%d: missing column %s", csvr_path(in), csvr_line(in), name); break; }
-        }
-        if (rc) break;
+        int missing = cli_angle_columns(in, r->njoints, col);
+        if (missing) { rc = cli_error("%s:%d: missing column theta%d_deg", csvr_path(in), csvr_line(in), missing); break; }
         if (cid < 0) { rc = cli_error("%s:%d: missing column config", csvr_path(in), csvr_line(in)); break; }
         if (pass == 1) print_header(r);
         int nrows = 0;
@@ -252,9 +268,7 @@ static int freq_main(int argc, char **argv, int sweep)
             plot = optarg;
         }
         else {
-            cli_error("%s: unknown or incomplete option %s", argv[0], argv[optind - 1]);
-            fputs(usage, stderr);
-            return EXIT_USAGE;
+            return cli_bad_option(argv[0], argv, usage);
         }
     }
     if (optind < argc) return cli_error("%s: unexpected argument \"%s\"", argv[0], argv[optind]);

@@ -36,9 +36,7 @@ int cmd_kin(int argc, char **argv)
         int took = cli_model_option(&o, c, optarg);
         if (took < 0) return EXIT_USAGE;
         if (!took || c == OPT_LOCK || c == OPT_UNIT) {
-            cli_error("kin: unknown or incomplete option %s", argv[optind - 1]);
-            fputs(kin_usage, stderr);
-            return EXIT_USAGE;
+            return cli_bad_option("kin", argv, kin_usage);
         }
     }
     if (optind < argc) return cli_error("kin: unexpected argument \"%s\"", argv[optind]);
@@ -60,6 +58,10 @@ int cmd_kin(int argc, char **argv)
         int k = flex_arm_coord_index(arm, name);
         double v;
         if (k < 0) { rc = cli_error("--deflect %s: the arm has no coordinate \"%s\"", defl[i], name); goto done; }
+        if (flex_arm_coord_joint(arm, k) > 0) {
+            rc = cli_error("--deflect %s: %s is a joint angle; give it in --at", defl[i], name);
+            goto done;
+        }
         if (cli_parse_double(eq + 1, &v)) { rc = cli_error("--deflect %s: not a finite number", defl[i]); goto done; }
         q[k] = v;
     }

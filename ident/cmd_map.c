@@ -95,9 +95,7 @@ int cmd_map(int argc, char **argv)
             int took = cli_model_option(&o, c, optarg);
             if (took < 0) return EXIT_USAGE;
             if (!took || c == OPT_CONFIGS) {
-                cli_error("map: unknown or incomplete option %s", argv[optind - 1]);
-                fputs(map_usage, stderr);
-                return EXIT_USAGE;
+                return cli_bad_option("map", argv, map_usage);
             }
         }
         }
@@ -126,7 +124,7 @@ int cmd_map(int argc, char **argv)
     if (!x || !y || !z) { cli_error("out of memory"); goto done; }
     for (long i = 0; i < n2; i++) x[i] = a2 + (b2 - a2) * (double)i / (double)(n2 - 1);
     for (long j = 0; j < n3; j++) y[j] = a3 + (b3 - a3) * (double)j / (double)(n3 - 1);
-    flex_ws_set_locks(ws, locks);
+    if (flex_ws_set_locks(ws, locks) != FLEX_OK) { cli_error("%s", flex_ws_errmsg(ws)); goto done; }
     unsigned want = track ? FLEX_WANT_SHAPES : 0;
     for (long i = 0; i < n2; i++)
         for (long j = 0; j < n3; j++) {
@@ -138,13 +136,12 @@ int cmd_map(int argc, char **argv)
                 cli_error("th2 = %g, th3 = %g: %s", x[i], y[j], flex_ws_errmsg(ws));
                 goto done;
             }
-            if (track) {   /* the column carries the ids down th2; each row branches from it */
-                if (j == 0) {
-                    flex_tracker_step(col, ws, ids);
-                    flex_tracker_copy(row, col);
-                } else {
-                    flex_tracker_step(row, ws, ids);
-                }
+            /* the column carries the ids down th2; each row branches from it */
+            if (track && (j == 0 ? flex_tracker_step(col, ws, ids) || flex_tracker_copy(row, col)
+                                 : flex_tracker_step(row, ws, ids))) {
+                rc = EXIT_COMPUTE;
+                cli_error("th2 = %g, th3 = %g: mode tracking failed", x[i], y[j]);
+                goto done;
             }
             z[i + n2 * j] = pick(ws, mode, track, ids, family) * unit;
         }

@@ -58,9 +58,7 @@ int cmd_peaks(int argc, char **argv)
             int took = cli_model_option(&o, c, optarg);
             if (took < 0) return EXIT_USAGE;
             if (!took || c == OPT_CONFIGS || c == OPT_FORMAT || c == OPT_UNIT) {
-                cli_error("peaks: unknown or incomplete option %s", argv[optind - 1]);
-                fputs(peaks_usage, stderr);
-                return EXIT_USAGE;
+                return cli_bad_option("peaks", argv, peaks_usage);
             }
         }
         }
@@ -80,7 +78,7 @@ int cmd_peaks(int argc, char **argv)
     if (n < 0) { rc = EXIT_COMPUTE; cli_error("out of memory"); goto done; }
     if (n == 0) fprintf(stderr, "flexid: %s: no peak stands %g dB above its surroundings\n", s->path, prominence);
     printf("config");
-    for (int j = 0; j < nj; j++) printf(",theta%d_deg", j + 1);
+    cli_print_angle_header(stdout, nj);
     printf(",family,freq,sigma,lock,zeta,prominence_db\n");
     char lockcol[3 * FLEX_MAX_JOINTS + 1];
     cli_format_locks(locks, nj, lockcol, sizeof lockcol);

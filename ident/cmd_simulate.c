@@ -57,6 +57,17 @@ static void print_command(FILE *fp, int argc, char **argv)
     fputc('\n', fp);
 }
 
+/* The provenance every synthetic file starts with: what wrote it, how, and the true values. */
+static void print_provenance(FILE *fp, const char *what, int argc, char **argv, const flex_arm *arm)
+{
+    fprintf(fp, "# synthetic %s, written by flexid simulate\n", what);
+    print_command(fp, argc, argv);
+    fprintf(fp, "# truth:");
+    for (int i = 0; i < flex_arm_nparams(arm); i++)
+        fprintf(fp, " %s=%.10g", flex_arm_param_name(arm, i), flex_arm_param_value(arm, i));
+    fputc('\n', fp);
+}
+
 static int write_sweep(FILE *fp, const flex_arm *arm, flex_ws *ws, const cli_model_opts *o, const sweep_args *sa,
                        unsigned locks, double noise, unsigned long long seed)
 {
@@ -68,7 +79,7 @@ static int write_sweep(FILE *fp, const flex_arm *arm, flex_ws *ws, const cli_mod
     if (cli_parse_angles(o->at, nj, deg, err, sizeof err)) return cli_error("--at %s", err);
     if (cli_parse_input(sa->input, nj, &jin, err, sizeof err)) return cli_error("--input %s", err);
     for (int j = 0; j < nj; j++) th[j] = cli_rad(deg[j]);
-    flex_ws_set_locks(ws, locks);
+    if (flex_ws_set_locks(ws, locks) != FLEX_OK) return cli_error("%s", flex_ws_errmsg(ws));
     if (flex_eval(ws, th, FLEX_WANT_SHAPES) != FLEX_OK) { cli_error("%s", flex_ws_errmsg(ws)); return EXIT_COMPUTE; }
     double w0, w1, unit = cli_unit_factor(o, arm);
     ident_default_band(ws, &w0, &w1);
@@ -85,12 +96,8 @@ static int write_sweep(FILE *fp, const flex_arm *arm, flex_ws *ws, const cli_mod
         return cli_error("--output %s", err);
     }
     uint64_t state = seed;
-    fprintf(fp, "# synthetic swept-sine response, written by flexid simulate --sweep\n");
-    print_command(fp, sa->argc, sa->argv);
-    fprintf(fp, "# truth:");
-    for (int i = 0; i < flex_arm_nparams(arm); i++)
-        fprintf(fp, " %s=%.10g", flex_arm_param_name(arm, i), flex_arm_param_value(arm, i));
-    fprintf(fp, "\n# at=%s lock=%s input=%s output=%s zeta=%g noise=%g seed=%llu unit=%s\n# natural frequencies:",
+    print_provenance(fp, "swept-sine response", sa->argc, sa->argv, arm);
+    fprintf(fp, "# at=%s lock=%s input=%s output=%s zeta=%g noise=%g seed=%llu unit=%s\n# natural frequencies:",
             o->at, o->lock ? o->lock : "none", sa->input, sa->output, sa->zeta, noise, seed, o->unit_name);
     for (int m = 0; m < flex_nmodes(ws); m++)
         if (flex_freq(ws, m) > 0) fprintf(fp, " %.8g%c", flex_freq(ws, m) * unit, (char)flex_mode_family(ws, m));
@@ -170,9 +177,7 @@ int cmd_simulate(int argc, char **argv)
             int took = cli_model_option(&o, c, optarg);
             if (took < 0) return EXIT_USAGE;
             if (!took || c == OPT_FORMAT || c == OPT_CONFIGS) {
-                cli_error("simulate: unknown or incomplete option %s", argv[optind - 1]);
-                fputs(simulate_usage, stderr);
-                return EXIT_USAGE;
+                return cli_bad_option("simulate", argv, simulate_usage);
             }
         }
         }
@@ -190,7 +195,7 @@ int cmd_simulate(int argc, char **argv)
     FILE *fp = stdout;
     if (!ws) { rc = cli_error("out of memory"); goto done; }
     if (o.lock && cli_parse_locks(o.lock, nj, &locks, err, sizeof err)) { rc = cli_error("--lock %s", err); goto done; }
-    flex_ws_set_locks(ws, locks);
+    if (flex_ws_set_locks(ws, locks) != FLEX_OK) { rc = cli_error("%s", flex_ws_errmsg(ws)); goto done; }
     if (out_path) {
         if (ident_out_open(&out, out_path, err, sizeof err)) { rc = cli_error("%s", err); goto done; }
         fp = out.fp;
@@ -199,16 +204,12 @@ int cmd_simulate(int argc, char **argv)
         rc = write_sweep(fp, arm, ws, &o, &sa, locks, noise, seed);
         goto finish;
     }
-    fprintf(fp, "# synthetic measured peaks, written by flexid simulate\n");
-    print_command(fp, argc, argv);
-    fprintf(fp, "# truth:");
-    for (int i = 0; i < flex_arm_nparams(arm); i++)
-        fprintf(fp, " %s=%.10g", flex_arm_param_name(arm, i), flex_arm_param_value(arm, i));
-    fprintf(fp, "\n# arm: %s; configs=%ld seed=%llu noise=%g (relative, normal) families=%s lock=%s\n",
+    print_provenance(fp, "measured peaks", argc, argv, arm);
+    fprintf(fp, "# arm: %s; configs=%ld seed=%llu noise=%g (relative, normal) families=%s lock=%s\n",
             o.arm_path ? o.arm_path : "built-in reference arm", nconf, seed, noise, families,
             o.lock ? o.lock : "none");
     fprintf(fp, "# frequencies in model units (multiples of omega = %.10g rad/s)\nconfig", flex_arm_omega(arm));
-    for (int j = 0; j < nj; j++) fprintf(fp, ",theta%d_deg", j + 1);
+    cli_print_angle_header(fp, nj);
     fprintf(fp, ",family,freq,sigma,lock\n");
     char lockcol[3 * FLEX_MAX_JOINTS + 1];
     cli_format_locks(locks, nj, lockcol, sizeof lockcol);

@@ -119,7 +119,8 @@ int csvr_rewind(csvr *r)
     return 0;
 }
 
-/* One physical line into buf (without the newline); 0 at end of file, -1 too long. */
+/* One physical line into buf (with its newline); 0 at end of file, -1 too long, -2 a read
+ * error (a directory, an I/O failure: not the end of the data). */
 static int read_line(csvr *r, size_t *len)
 {
     size_t n = 0;
@@ -130,6 +131,7 @@ static int read_line(csvr *r, size_t *len)
         if (c == '\n') break;
     }
     *len = n;
+    if (c == EOF && ferror(r->fp)) return -2;
     return n > 0 ? 1 : 0;
 }
 
@@ -142,6 +144,7 @@ int csvr_next(csvr *r)
         if (r->eof) return 0;
         size_t len;
         int got = read_line(r, &len);
+        if (got == -2) { r->row_start = r->lineno + 1; return fail(r, "read error: %s", strerror(errno)); }
         if (got < 0) { r->lineno++; r->row_start = r->lineno; return fail(r, "line longer than %d bytes", MAX_LINE); }
         if (got == 0) {
             r->eof = 1;

@@ -101,53 +101,74 @@ typedef struct {
 static double to_param(const ident_fit_options *o, int j, double x) { return o->log_scale[j] ? exp(x) : x; }
 static double to_search(const ident_fit_options *o, int j, double p) { return o->log_scale[j] ? log(p) : p; }
 
+/* One configuration at the arm's current parameters: the model's modes, the pairing of the
+ * peaks, and with sensitivities the eigenvalue derivatives of the free parameters. */
+typedef struct {
+    double cost;                                  /* of the pairing */
+    int nmodes;
+    double freq[FLEX_MAX_COORDS];
+    char fam[FLEX_MAX_COORDS];
+    int mode_of[IDENT_MAX_PEAKS_PER_CONFIG];      /* per peak of the config, -1 unpaired */
+    double dl[IDENT_MAX_FREE][FLEX_MAX_COORDS];   /* d lambda_m / d p_j */
+} config_eval;
+
+static int eval_config(evaluator *ev, int c, int sensitivities, config_eval *ce)
+{
+    const ident_config *cf = &ev->d->configs[c];
+    if (flex_ws_set_locks(ev->ws, cf->locks) != FLEX_OK
+        || flex_eval(ev->ws, &ev->theta[FLEX_MAX_JOINTS * c], sensitivities ? FLEX_WANT_SHAPES : 0) != FLEX_OK) {
+        snprintf(ev->err, sizeof ev->err, "config %s: %s", cf->id, flex_ws_errmsg(ev->ws));
+        return -1;
+    }
+    ev->evals++;
+    ce->nmodes = flex_nmodes(ev->ws);
+    for (int m = 0; m < ce->nmodes; m++) {
+        ce->freq[m] = flex_freq(ev->ws, m);
+        ce->fam[m] = (char)flex_mode_family(ev->ws, m);
+    }
+    ce->cost = ident_pair_config(ev->d, cf, ev->weight, ce->nmodes, ce->freq, ce->fam, ce->mode_of);
+    for (int j = 0; sensitivities && j < ev->o->nfree; j++)
+        if (flex_eigen_sensitivity(ev->ws, ev->arm, ev->o->param[j], ce->dl[j]) != FLEX_OK) {
+            snprintf(ev->err, sizeof ev->err, "config %s: %s", cf->id, flex_ws_errmsg(ev->ws));
+            return -1;
+        }
+    return 0;
+}
+
+/* d(weighted relative residual of the config's k-th peak)/d p_j: w dlambda / (2 f_m f_k) */
+static double residual_slope(const evaluator *ev, const config_eval *ce, const ident_config *cf, int k, int j)
+{
+    int m = ce->mode_of[k];
+    const ident_peak *p = &ev->d->peaks[cf->peak[k]];
+    return ev->weight[cf->peak[k]] * ce->dl[j][m] / (2 * ce->freq[m] * p->freq);
+}
+
 /* Cost at the arm's current parameters. With grad (natural units, nfree), the gradient at the
  * current pairing; with res, every peak's outcome. Returns -1 if the model failed. */
 static double evaluate(evaluator *ev, double *grad, ident_residual *res, ident_fit_result *sum)
 {
     const ident_data *d = ev->d;
-    const ident_fit_options *o = ev->o;
-    int nfree = grad ? o->nfree : 0;
+    int nfree = grad ? ev->o->nfree : 0;
     double cost = 0, sq = 0;
     int paired = 0, unpaired = 0;
+    config_eval ce;
     if (grad) memset(grad, 0, (size_t)nfree * sizeof *grad);
     for (int c = 0; c < d->nconfigs; c++) {
         const ident_config *cf = &d->configs[c];
-        double freq[FLEX_MAX_COORDS], dl[IDENT_MAX_FREE][FLEX_MAX_COORDS];
-        char fam[FLEX_MAX_COORDS];
-        int mode_of[IDENT_MAX_PEAKS_PER_CONFIG];
-        if (flex_ws_set_locks(ev->ws, cf->locks) != FLEX_OK
-            || flex_eval(ev->ws, &ev->theta[FLEX_MAX_JOINTS * c], grad ? FLEX_WANT_SHAPES : 0) != FLEX_OK) {
-            snprintf(ev->err, sizeof ev->err, "config %s: %s", cf->id, flex_ws_errmsg(ev->ws));
-            return -1;
-        }
-        ev->evals++;
-        int nm = flex_nmodes(ev->ws);
-        for (int m = 0; m < nm; m++) {
-            freq[m] = flex_freq(ev->ws, m);
-            fam[m] = (char)flex_mode_family(ev->ws, m);
-        }
-        cost += ident_pair_config(d, cf, ev->weight, nm, freq, fam, mode_of);
-        for (int j = 0; j < nfree; j++)
-            if (flex_eigen_sensitivity(ev->ws, ev->arm, o->param[j], dl[j]) != FLEX_OK) {
-                snprintf(ev->err, sizeof ev->err, "config %s: sensitivity failed", cf->id);
-                return -1;
-            }
+        if (eval_config(ev, c, grad != NULL, &ce)) return -1;
+        cost += ce.cost;
         for (int k = 0; k < cf->npeaks; k++) {
-            int pk = cf->peak[k], m = mode_of[k];
-            const ident_peak *p = &d->peaks[pk];
-            double w = ev->weight[pk];
+            int pk = cf->peak[k], m = ce.mode_of[k];
             if (m < 0) {
                 unpaired++;
                 if (res) res[pk] = (ident_residual){ 0, 0, 0, 0 };
                 continue;
             }
-            double rel = (freq[m] - p->freq) / p->freq;
+            double rel = (ce.freq[m] - d->peaks[pk].freq) / d->peaks[pk].freq, w = ev->weight[pk];
             paired++;
             sq += rel * rel;
-            if (res) res[pk] = (ident_residual){ freq[m], m + 1, fam[m], rel };
-            for (int j = 0; j < nfree; j++)   /* d(w rel)^2/dp = 2 w^2 rel dlambda / (2 f_m f_k) */
-                grad[j] += 2 * w * w * rel * dl[j][m] / (2 * freq[m] * p->freq);
+            if (res) res[pk] = (ident_residual){ ce.freq[m], m + 1, ce.fam[m], rel };
+            for (int j = 0; j < nfree; j++) grad[j] += 2 * w * rel * residual_slope(ev, &ce, cf, k, j);
         }
     }
     if (sum) {
@@ -194,13 +215,19 @@ static int search(evaluator *ev, const algo_spec *a, const double *x0, const dou
     nlopt_opt opt = nlopt_create(a->algo, n);
     if (!opt) return NLOPT_OUT_OF_MEMORY;
     ev->opt = opt;
-    nlopt_set_lower_bounds(opt, lb);
-    nlopt_set_upper_bounds(opt, ub);
-    nlopt_set_min_objective(opt, objective, ev);
-    nlopt_set_xtol_rel(opt, ev->o->xtol_rel);
-    nlopt_set_ftol_rel(opt, ev->o->ftol_rel);
-    nlopt_set_maxeval(opt, maxeval);
-    if (a->algo == NLOPT_LD_LBFGS) nlopt_set_vector_storage(opt, n);
+    nlopt_result set = NLOPT_SUCCESS;   /* the first failing setter, if any */
+    nlopt_result r1[6] = {
+        nlopt_set_lower_bounds(opt, lb), nlopt_set_upper_bounds(opt, ub),
+        nlopt_set_min_objective(opt, objective, ev), nlopt_set_xtol_rel(opt, ev->o->xtol_rel),
+        nlopt_set_ftol_rel(opt, ev->o->ftol_rel), nlopt_set_maxeval(opt, maxeval),
+    };
+    for (int i = 0; i < 6 && set == NLOPT_SUCCESS; i++) if (r1[i] < 0) set = r1[i];
+    if (set == NLOPT_SUCCESS && a->algo == NLOPT_LD_LBFGS) set = nlopt_set_vector_storage(opt, n);
+    if (set < 0) {
+        ev->opt = NULL;
+        nlopt_destroy(opt);
+        return set;
+    }
     nlopt_result st = nlopt_optimize(opt, x, &f);
     ev->opt = NULL;
     nlopt_destroy(opt);
@@ -262,6 +289,7 @@ static void *worker(void *arg)
         int st;
         if (!ev.ws) st = NLOPT_OUT_OF_MEMORY;
         else if (ms->algo->global) {
+            nlopt_srand(ms->o->seed * 1000003UL + (unsigned long)s);   /* NLopt's own random numbers */
             st = search(&ev, ms->algo, x, ms->lb, ms->ub, ms->o->maxeval * 5);
             double xg[IDENT_MAX_FREE];
             memcpy(xg, ev.best_x, (size_t)nf * sizeof *xg);
@@ -279,9 +307,7 @@ static void *worker(void *arg)
         if (ev.failed && !ms->err[0]) snprintf(ms->err, sizeof ms->err, "%s", ev.err);
         ms->done++;
         if (ev.best_f < ms->best_so_far) ms->best_so_far = ev.best_f;
-        if (ms->o->progress)
-            fprintf(stderr, "\rflexid fit: start %d of %d done, best cost %.6g   ", ms->done, ms->o->starts,
-                    ms->best_so_far);
+        if (ms->o->progress) ms->o->progress(ms->o->progress_ctx, ms->done, ms->o->starts, ms->best_so_far);
         pthread_mutex_unlock(&ms->lock);
     }
     flex_ws_free(ev.ws);
@@ -305,36 +331,19 @@ static int statistics(evaluator *ev, ident_fit_result *r, char *err, size_t errl
         scale[j] = p > 0 ? p : 1;
     }
     if (!jac) { snprintf(err, errlen, "out of memory"); return -1; }
+    config_eval ce;
     for (int c = 0; c < d->nconfigs; c++) {
         const ident_config *cf = &d->configs[c];
-        double freq[FLEX_MAX_COORDS], dl[FLEX_MAX_COORDS];
-        char fam[FLEX_MAX_COORDS];
-        int mode_of[IDENT_MAX_PEAKS_PER_CONFIG];
-        if (flex_ws_set_locks(ev->ws, cf->locks) || flex_eval(ev->ws, &ev->theta[FLEX_MAX_JOINTS * c], FLEX_WANT_SHAPES)) {
-            snprintf(err, errlen, "config %s: %s", cf->id, flex_ws_errmsg(ev->ws));
-            goto done;
-        }
-        int nm = flex_nmodes(ev->ws);
-        for (int m = 0; m < nm; m++) { freq[m] = flex_freq(ev->ws, m); fam[m] = (char)flex_mode_family(ev->ws, m); }
-        ident_pair_config(d, cf, ev->weight, nm, freq, fam, mode_of);
-        int row0 = rows;
-        for (int k = 0; k < cf->npeaks; k++)
-            if (mode_of[k] >= 0) {
-                const ident_peak *p = &d->peaks[cf->peak[k]];
-                double w = ev->weight[cf->peak[k]], rel = (freq[mode_of[k]] - p->freq) / p->freq;
-                rss += w * w * rel * rel;
-                rows++;
-            }
-        for (int j = 0; j < nf; j++) {
-            if (flex_eigen_sensitivity(ev->ws, ev->arm, o->param[j], dl)) { snprintf(err, errlen, "sensitivity failed"); goto done; }
-            int row = row0;
-            for (int k = 0; k < cf->npeaks; k++) {
-                int m = mode_of[k];
-                if (m < 0) continue;
-                const ident_peak *p = &d->peaks[cf->peak[k]];
-                jac[(size_t)row + (size_t)d->npeaks * (size_t)j] = ev->weight[cf->peak[k]] * dl[m] / (2 * freq[m] * p->freq) * scale[j];
-                row++;
-            }
+        if (eval_config(ev, c, 1, &ce)) { snprintf(err, errlen, "%s", ev->err); goto done; }
+        for (int k = 0; k < cf->npeaks; k++) {
+            int m = ce.mode_of[k];
+            if (m < 0) continue;
+            const ident_peak *p = &d->peaks[cf->peak[k]];
+            double w = ev->weight[cf->peak[k]], rel = (ce.freq[m] - p->freq) / p->freq;
+            rss += w * w * rel * rel;
+            for (int j = 0; j < nf; j++)
+                jac[(size_t)rows + (size_t)d->npeaks * (size_t)j] = residual_slope(ev, &ce, cf, k, j) * scale[j];
+            rows++;
         }
     }
     r->dof = rows - nf;
@@ -464,6 +473,7 @@ int ident_fit_run(flex_arm *arm, const ident_data *d, const ident_fit_options *o
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
     int nt = o->threads > 0 ? o->threads : (int)(cores > 0 ? cores : 1);
     if (nt > ns) nt = ns;
+    if (a->global) nt = 1;   /* NLopt's random state may be shared between threads: keep it ours */
     if (nt > 64) nt = 64;
     pthread_t tid[64];
     int started = 0;
@@ -473,7 +483,6 @@ int ident_fit_run(flex_arm *arm, const ident_data *d, const ident_fit_options *o
     worker(&ms);   /* this thread works too */
     for (int t = 1; t <= started; t++) pthread_join(tid[t], NULL);
     pthread_mutex_destroy(&ms.lock);
-    if (o->progress) fputc('\n', stderr);
 
     int best = -1;
     for (int s = 0; s < ns; s++) {

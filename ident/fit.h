@@ -23,7 +23,9 @@ typedef struct {
     int maxeval;                        /* per local search */
     double xtol_rel;                    /* NLopt stopping tolerances */
     double ftol_rel;
-    int progress;                       /* print a progress line on stderr */
+    /* called after each finished start (under a lock, from any worker thread); NULL: none */
+    void (*progress)(void *ctx, int done, int total, double best_cost);
+    void *progress_ctx;
 } ident_fit_options;
 
 /* Default bounds of a parameter with value v > 0: [v/20, 20 v], log scale; with v = 0:

@@ -15,7 +15,9 @@ int ident_out_open(ident_out *o, const char *path, char *err, size_t errlen)
     snprintf(o->tmp, sizeof o->tmp, "%s.tmpXXXXXX", path);
     int fd = mkstemp(o->tmp);
     if (fd < 0) { snprintf(err, errlen, "%s: cannot write there: %s", path, strerror(errno)); return -1; }
-    fchmod(fd, 0644);
+    mode_t mask = umask(0);   /* mkstemp makes 0600: give the file the mode a plain open would */
+    umask(mask);
+    fchmod(fd, 0666 & ~mask);
     o->fp = fdopen(fd, "w");
     if (!o->fp) {
         snprintf(err, errlen, "%s: %s", path, strerror(errno));
@@ -28,7 +30,8 @@ int ident_out_open(ident_out *o, const char *path, char *err, size_t errlen)
 
 int ident_out_commit(ident_out *o, char *err, size_t errlen)
 {
-    int bad = ferror(o->fp) || fflush(o->fp) != 0;
+    /* on disk before the rename, so that a crash leaves the old file or the whole new one */
+    int bad = ferror(o->fp) || fflush(o->fp) != 0 || fsync(fileno(o->fp)) != 0;
     int saved = errno;
     if (fclose(o->fp) != 0 && !bad) { bad = 1; saved = errno; }
     o->fp = NULL;

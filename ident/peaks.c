@@ -106,11 +106,8 @@ ident_data *ident_data_read(const char *path, int njoints, double unit, char *er
     int col_lock = csvr_column(rd.in, "lock"), col_mode = csvr_column(rd.in, "mode");
     const char *missing = col_config < 0 ? "config" : col_family < 0 ? "family" : col_freq < 0 ? "freq" : NULL;
     if (missing) { bad(&rd, "missing column %s", missing); goto done; }
-    for (int j = 0; j < njoints; j++) {
-        char name[32];
-        snprintf(name, sizeof name, "theta%d_deg", j + 1);
-        if ((col_theta[j] = csvr_column(rd.in, name)) < 0) { bad(&rd, "missing column %s", name); goto done; }
-    }
+    int missing_joint = cli_angle_columns(rd.in, njoints, col_theta);
+    if (missing_joint) { bad(&rd, "missing column theta%d_deg", missing_joint); goto done; }
     d->has_sigma = col_sigma >= 0;
 
     while ((got = csvr_next(rd.in)) == 1) {
@@ -148,6 +145,11 @@ ident_data *ident_data_read(const char *path, int njoints, double unit, char *er
             if (*trim(csvr_field(rd.in, col_sigma), sb, sizeof sb)
                 && (cli_parse_double(sb, &pk.sigma) || !(pk.sigma > 0))) {
                 bad(&rd, "sigma \"%.40s\" is not a positive finite number", csvr_field(rd.in, col_sigma));
+                goto done;
+            }
+            /* a weight freq/sigma beyond 1e10 would overflow when squared and summed */
+            if (pk.sigma > 0 && pk.sigma < 1e-10 * pk.freq * unit) {
+                bad(&rd, "sigma %g is below 1e-10 of freq %g", pk.sigma, pk.freq * unit);
                 goto done;
             }
             pk.sigma /= unit;
@@ -244,7 +246,8 @@ double ident_pair_config(const ident_data *d, const ident_config *c, const doubl
         double rel = (freq[m] - pk->freq) / pk->freq;
         cost[i] = pair_usable(pk, m, freq, family) ? w * w * rel * rel : FORBIDDEN * (1 + w * w);
     }
-    flex_assign(np, ncol, cost, col_of);
+    if (flex_assign(np, ncol, cost, col_of) != FLEX_OK)   /* a cost not finite: pair nothing */
+        for (int k = 0; k < np; k++) col_of[k] = nmodes;
     double total = 0;
     for (int k = 0; k < np; k++) {
         int m = col_of[k];

@@ -42,7 +42,9 @@ static int begin(const char *path, char *tmp, size_t tmplen, char *err, size_t e
     snprintf(tmp, tmplen, "%s.tmpXXXXXX", path);
     int fd = mkstemp(tmp);
     if (fd < 0) { snprintf(err, errlen, "%s: cannot write there: %s", path, strerror(errno)); return -1; }
-    fchmod(fd, 0644);   /* as a file the user wrote, not mkstemp's private mode */
+    mode_t mask = umask(0);   /* as a file the user wrote, not mkstemp's private mode */
+    umask(mask);
+    fchmod(fd, 0666 & ~mask);
     close(fd);
     plsdev(device_of(path));
     plsfnam(tmp);

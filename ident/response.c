@@ -67,8 +67,10 @@ int ident_response(const flex_ws *ws, const flex_arm *arm, int joint, const char
     double *re = malloc(2 * (size_t)nw * sizeof *re);
     if (!re) { snprintf(err, errlen, "out of memory"); return -1; }
     double *im = re + nw;
-    if (flex_frf(ws, row, b, zeta, nw, w, re, im) != FLEX_OK) {
-        snprintf(err, errlen, "%s: a frequency of the grid is exactly an undamped natural frequency (use --zeta > 0)", name);
+    flex_status st = flex_frf(ws, row, b, zeta, nw, w, re, im);
+    if (st != FLEX_OK) {
+        if (st == FLEX_EVALUE) snprintf(err, errlen, "%s: a frequency of the grid is exactly an undamped natural frequency (use --zeta > 0)", name);
+        else snprintf(err, errlen, "%s: frequencies must lie between 1e-100 and 1e100 model units", name);
         free(re);
         return -1;
     }

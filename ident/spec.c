@@ -38,12 +38,14 @@ int ident_spec_read(const char *path, ident_spec *s, char *err, size_t errlen)
         if (nw == 0) continue;
         char *end;
 #define BAD(...) do { int k_ = snprintf(err, errlen, "%s:%d: ", path, lineno); \
-                      snprintf(err + k_, errlen - (size_t)k_, __VA_ARGS__); rc = -1; } while (0)
+                      if (k_ >= 0 && (size_t)k_ < errlen) snprintf(err + k_, errlen - (size_t)k_, __VA_ARGS__); \
+                      rc = -1; } while (0)
         int want = strcmp(w[0], "bound") == 0 ? 4 : strcmp(w[0], "set") == 0 ? 3 : 2;
         if (nw != want) {
             BAD("%s takes %d value%s", w[0], want - 1, want > 2 ? "s" : "");
             break;
         }
+        if (strlen(w[1]) >= sizeof s->free_list) { BAD("%s: value too long", w[0]); break; }
         if (strcmp(w[0], "data") == 0) resolve(path, w[1], s->data, sizeof s->data);
         else if (strcmp(w[0], "arm") == 0) resolve(path, w[1], s->arm, sizeof s->arm);
         else if (strcmp(w[0], "free") == 0) {
@@ -54,7 +56,7 @@ int ident_spec_read(const char *path, ident_spec *s, char *err, size_t errlen)
             snprintf(s->algo, sizeof s->algo, "%s", w[1]);
         } else if (strcmp(w[0], "unit") == 0) {
             if (strcmp(w[1], "norm") && strcmp(w[1], "hz") && strcmp(w[1], "rad/s")) { BAD("unit %s: norm, hz or rad/s", w[1]); break; }
-            snprintf(s->unit, sizeof s->unit, "%s", w[1]);
+            snprintf(s->unit, sizeof s->unit, "%.15s", w[1]);
         }
         else if (strcmp(w[0], "starts") == 0 || strcmp(w[0], "maxeval") == 0) {
             errno = 0;
@@ -79,13 +81,15 @@ int ident_spec_read(const char *path, ident_spec *s, char *err, size_t errlen)
             s->bound[s->nbounds++].line = lineno;
         } else if (strcmp(w[0], "set") == 0) {
             if (s->nsets == SPEC_MAX_SETS) { BAD("too many set lines"); break; }
+            if (strlen(w[1]) + strlen(w[2]) + 2 > sizeof s->set[0]) { BAD("set %.40s: name and value too long", w[1]); break; }
             s->set_line[s->nsets] = lineno;
-            snprintf(s->set[s->nsets++], sizeof s->set[0], "%.40s=%.40s", w[1], w[2]);
+            snprintf(s->set[s->nsets++], sizeof s->set[0], "%s=%s", w[1], w[2]);
         } else {
             BAD("unknown statement \"%.40s\" (data, arm, free, bound, set, algo, starts, seed, maxeval, unit)", w[0]);
         }
 #undef BAD
     }
+    if (rc == 0 && ferror(fp)) { snprintf(err, errlen, "%s: read error: %s", path, strerror(errno)); rc = -1; }
     fclose(fp);
     if (rc == 0 && !s->data[0]) { snprintf(err, errlen, "%s: no `data` line", path); rc = -1; }
     return rc;

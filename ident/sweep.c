@@ -109,12 +109,19 @@ int ident_find_peaks(const ident_sweep *s, double min_prominence_db, ident_found
         double h = db(s->mag[i]);
         /* a maximum: higher than the left neighbour, not lower than the right (plateaus once) */
         if (!(s->mag[i] > s->mag[i - 1] && s->mag[i] >= s->mag[i + 1])) continue;
-        /* prominence: walk each way to higher ground, keeping the lowest point passed */
-        double left_min = h, right_min = h;
+        /* prominence: walk each way to higher ground, keeping the lowest point passed; a walk
+         * that reaches the edge ends there (as scipy's). First a cheap test that stops as soon
+         * as a side has dropped by the threshold: a side that meets higher ground or the edge
+         * before dropping that far makes the prominence too small, so ripples cost little */
+        double floor_db = h - min_prominence_db;
         int l = i - 1, r = i + 1;
-        for (; l >= 0 && s->mag[l] <= s->mag[i]; l--) left_min = fmin(left_min, db(s->mag[l]));
-        for (; r < n && s->mag[r] <= s->mag[i]; r++) right_min = fmin(right_min, db(s->mag[r]));
-        /* a walk that reaches the edge without higher ground ends there (as scipy's) */
+        while (l >= 0 && s->mag[l] <= s->mag[i] && db(s->mag[l]) > floor_db) l--;
+        if (l < 0 || s->mag[l] > s->mag[i]) continue;
+        while (r < n && s->mag[r] <= s->mag[i] && db(s->mag[r]) > floor_db) r++;
+        if (r >= n || s->mag[r] > s->mag[i]) continue;
+        double left_min = h, right_min = h;
+        for (l = i - 1; l >= 0 && s->mag[l] <= s->mag[i]; l--) left_min = fmin(left_min, db(s->mag[l]));
+        for (r = i + 1; r < n && s->mag[r] <= s->mag[i]; r++) right_min = fmin(right_min, db(s->mag[r]));
         double prom = h - fmax(left_min, right_min);
         if (prom < min_prominence_db) continue;
         /* parabola through the three points in (ln f, dB) */

@@ -115,9 +115,13 @@ static flex_status fail(flex_arm *arm, flex_status st, const char *fmt, ...)
 
 /* ---------------------------------------------------------------- physical checks */
 
+/* Values beyond 1e50 in magnitude are refused: nothing physical in any unit system is that
+ * large, and the assembly (products of up to four of them) must stay finite. */
+#define FLEX_VALUE_MAX 1e50
+
 static int check_value(constraint c, double v)
 {
-    if (!isfinite(v)) return 0;
+    if (!isfinite(v) || fabs(v) > FLEX_VALUE_MAX) return 0;
     if (c == C_NONNEG) return v >= 0;
     if (c == C_POS) return v > 0;
     return 1;
@@ -148,7 +152,8 @@ static flex_status check_elem(flex_arm *arm, const flex_elem *e, const char *sou
             if (fv->param >= 0) snprintf(via, sizeof via, " (parameter %s)", arm->param_name[fv->param]);
             return fail(arm, FLEX_EVALUE, "%s:%d: %s %s=%g%s must be %s", source, e->line,
                         k->what, k->key, v, via,
-                        k->check == C_POS ? "> 0" : k->check == C_NONNEG ? ">= 0" : "finite");
+                        k->check == C_POS ? "> 0 and <= 1e50" : k->check == C_NONNEG ? ">= 0 and <= 1e50"
+                                                                      : "finite, at most 1e50 in magnitude");
         }
     }
     if (e->kind == EL_BODY && !inertia_psd(arm, e))
@@ -160,8 +165,10 @@ static flex_status check_elem(flex_arm *arm, const flex_elem *e, const char *sou
 static flex_status check_all(flex_arm *arm, const char *source)
 {
     double om = flex_value_of(arm, arm->omega), g = flex_value_of(arm, arm->gravity);
-    if (!(isfinite(om) && om > 0)) return fail(arm, FLEX_EVALUE, "%s: omega=%g must be > 0", source, om);
-    if (!isfinite(g)) return fail(arm, FLEX_EVALUE, "%s: gravity must be finite", source);
+    if (!check_value(C_POS, om))
+        return fail(arm, FLEX_EVALUE, "%s:%d: omega=%g must be > 0 and <= 1e50", source, arm->omega_line, om);
+    if (!check_value(C_ANY, g))
+        return fail(arm, FLEX_EVALUE, "%s:%d: gravity=%g must be finite, at most 1e50", source, arm->gravity_line, g);
     for (int i = 0; i < arm->nelems; i++) {
         flex_status st = check_elem(arm, &arm->elem[i], source);
         if (st) return st;
@@ -240,6 +247,13 @@ int flex_arm_coord_index(const flex_arm *arm, const char *name)
     for (int i = 0; i < arm->ncoords; i++)
         if (strcmp(arm->coord[i].name, name) == 0) return i;
     return -1;
+}
+
+int flex_arm_coord_joint(const flex_arm *arm, int coord)
+{
+    if (coord < 0 || coord >= arm->ncoords) return 0;
+    const flex_coord *c = &arm->coord[coord];
+    return c->kind == CO_JOINT || c->kind == CO_ROTOR ? arm->elem[c->elem].index + 1 : 0;
 }
 
 const char *flex_arm_body_name(const flex_arm *arm, int b)
@@ -463,7 +477,10 @@ static flex_status parse_line(flex_arm *arm, char *text, const char *source, int
         return FLEX_OK;
     }
     if (strcmp(words[0], "omega") == 0 || strcmp(words[0], "gravity") == 0) {
+        int *seen = words[0][0] == 'o' ? &arm->omega_line : &arm->gravity_line;
         if (nw != 2) return fail(arm, FLEX_ESYNTAX, "%s: expected: %s VALUE", where, words[0]);
+        if (*seen) return fail(arm, FLEX_ESYNTAX, "%s: %s given twice (line %d)", where, words[0], *seen);
+        *seen = line;
         return parse_value(arm, words[1], words[0][0] == 'o' ? &arm->omega : &arm->gravity, where);
     }
     for (int i = 0; i < NSTMTS; i++)

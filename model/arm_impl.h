@@ -59,6 +59,7 @@ struct flex_arm_s {
     char joint_name[FLEX_MAX_JOINTS][FLEX_NAMELEN];
     char body_name[FLEX_MAX_BODIES][FLEX_NAMELEN];
     flex_value omega, gravity;
+    int omega_line, gravity_line;       /* lines of the statements (0: not given) */
     char source[128];                   /* name of the description, for messages */
     char errmsg[FLEX_ERRLEN];
 };

@@ -632,6 +632,9 @@ flex_status flex_eval(flex_ws *ws, const double *theta, unsigned want)
     body_jacobians(ws);
     mass_matrix(ws, ws->mass);
     stiffness_matrix(ws, ws->stiff);
+    for (int i = 0; i < ws->n * ws->n; i++)
+        if (!isfinite(ws->mass[i]) || !isfinite(ws->stiff[i]))
+            return ws_fail(ws, FLEX_EVALUE, "M or K is not finite: parameter values too large together");
     split_blocks(ws);
 
     int n = ws->n;
@@ -694,24 +697,37 @@ flex_status flex_eigen_sensitivity(flex_ws *ws, flex_arm *arm, int param, double
     size_t nn = (size_t)n * (size_t)n;
     double *dm = ws->q, *dk = ws->kt, *mp = ws->kl, *kp = ws->tmp;   /* free after the eval */
     double p0 = arm->param_value[param], h = 1e-6 * fmax(fabs(p0), 1e-3);
+    /* a parameter that moves no frame (stiffness, mass, inertia, gravity) leaves the
+     * Jacobians as they are: only M and K are assembled again */
+    int geometric = 0;
+    for (int ei = 0; ei < arm->nelems; ei++) {
+        const flex_elem *e = &arm->elem[ei];
+        int lo = -1, hi = -1;   /* the geometric field slots of this element */
+        if (e->kind == EL_JOINT) lo = hi = JF_OFFSET;
+        else if (e->kind == EL_RIGID) lo = RF_X, hi = RF_Z;
+        else if (e->kind == EL_ROTATE) lo = hi = TF_ANGLE;
+        else if (e->kind == EL_FLEX) lo = hi = FF_LENGTH;
+        for (int f = lo; f >= 0 && f <= hi; f++) geometric |= e->field[f].param == param;
+    }
     /* central difference of the assembly (no eigensolves): exact for linear parameters */
-    arm->param_value[param] = p0 + h;
-    chain_frames(ws, ws->theta);
-    body_jacobians(ws);
-    mass_matrix(ws, mp);
-    stiffness_matrix(ws, kp);
-    arm->param_value[param] = p0 - h;
-    chain_frames(ws, ws->theta);
-    body_jacobians(ws);
-    mass_matrix(ws, dm);
-    stiffness_matrix(ws, dk);
+    for (int side = 0; side < 2; side++) {
+        arm->param_value[param] = side ? p0 - h : p0 + h;
+        if (geometric) {
+            chain_frames(ws, ws->theta);
+            body_jacobians(ws);
+        }
+        mass_matrix(ws, side ? dm : mp);
+        stiffness_matrix(ws, side ? dk : kp);
+    }
     arm->param_value[param] = p0;
     for (size_t i = 0; i < nn; i++) {
         dm[i] = (mp[i] - dm[i]) / (2 * h);
         dk[i] = (kp[i] - dk[i]) / (2 * h);
     }
-    chain_frames(ws, ws->theta);   /* the workspace describes the evaluation again */
-    body_jacobians(ws);
+    if (geometric) {   /* the workspace describes the evaluation again */
+        chain_frames(ws, ws->theta);
+        body_jacobians(ws);
+    }
     for (int m = 0; m < ws->nmodes; m++) {
         double lam = ws->lambda_sorted[m];
         const double *phi = flex_mode_shape(ws, m);

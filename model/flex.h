@@ -80,6 +80,8 @@ int flex_arm_nbodies(const flex_arm *arm);
 /* Coordinate names ("th1", "vy2", "th2_rotor"...) and body names, owned by the arm. */
 const char *flex_arm_coord_name(const flex_arm *arm, int i);
 int flex_arm_coord_index(const flex_arm *arm, const char *name);
+/* Joint number (1-based) a coordinate belongs to (its link side or rotor), 0 for a deflection. */
+int flex_arm_coord_joint(const flex_arm *arm, int coord);
 const char *flex_arm_body_name(const flex_arm *arm, int b);
 int flex_arm_body_index(const flex_arm *arm, const char *name);
 /* Coordinate a torque on joint j (1-based) acts on: the rotor side of a compliant gear. */
@@ -156,7 +158,7 @@ flex_status flex_body_directions(const flex_ws *ws, int b, double tangential[3],
 /* Receptance from the generalized force vector b (length ncoords) to the output row c, by
  * modal superposition over the modes of the last evaluation (made with FLEX_WANT_SHAPES):
  * H(w) = sum_r (c phi_r)(phi_r^T b) / (lambda_r - w^2 + 2 i zeta w_r w), modal damping zeta
- * for every flexible mode. Frequencies w[nw] > 0 and finite in model units (FLEX_EINVAL
+ * for every flexible mode. Frequencies w[nw] in model units, from 1e-100 to 1e100 (FLEX_EINVAL
  * otherwise); re, im receive H. FLEX_EVALUE if zeta = 0 and some w is exactly a natural
  * frequency (the response is unbounded there). */
 flex_status flex_frf(const flex_ws *ws, const double *c, const double *b, double zeta, int nw,

@@ -56,8 +56,8 @@ flex_status flex_frf(const flex_ws *ws, const double *c, const double *b, double
         for (int i = 0; i < n; i++) { cp += c[i] * phi[i]; pb += phi[i] * b[i]; }
         gain[r] = cp * pb;
     }
-    for (int k = 0; k < nw; k++)
-        if (!(w[k] > 0) || !isfinite(w[k])) return FLEX_EINVAL;
+    for (int k = 0; k < nw; k++)   /* within 1e-100..1e100, w^2 neither under- nor overflows */
+        if (!(w[k] >= 1e-100 && w[k] <= 1e100)) return FLEX_EINVAL;
     for (int k = 0; k < nw; k++) {
         double hr = 0, hi = 0, w2 = w[k] * w[k];
         for (int r = 0; r < nm; r++) {
