@@ -76,13 +76,16 @@ $(BUILD)/flexid: $(BUILD)/ident/main.o $(IDENT_OBJ) $(BUILD)/libflexmodel.a
 	$(CC) $(CFLAGS) -o $@ $^ $(CLI_LIBS)
 
 MODEL_TESTS := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile
-$(MODEL_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/libflexmodel.a
+$(MODEL_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o \
+                $(BUILD)/libflexmodel.a
 	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) $(LDLIBS)
 $(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/ident/csvread.o
 	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) -lcsv
-# black-box tests of the command line: they run $(BUILD)/flexid and link nothing of ours
+# black-box tests of the command line: they run $(BUILD)/flexid and link nothing of ours but
+# the test harness
 CLI_TESTS := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli
-$(CLI_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o
+$(CLI_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/cli_harness.o \
+              $(BUILD)/tests/check_harness.o
 	$(CC) $(CFLAGS) -o $@ $^ $(TEST_LIBS) -lm
 # fuzz targets: as replay tests (every seed and regression input, in `make test`) and as fuzzers
 $(BUILD)/tests/fuzz/replay_%.o: tests/fuzz/replay.c

@@ -22,196 +22,35 @@
 
 #include <dirent.h>
 #include <errno.h>
-#include <fcntl.h>
 #include <math.h>
-#include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <strings.h>
 #include <sys/stat.h>
-#include <sys/types.h>
-#include <sys/wait.h>
 #include <unistd.h>
+
+#include "cli_harness.h"
 
 #define PI 3.14159265358979323846
 #define REF_OMEGA 7.631 /* rad/s per normalized frequency unit of the reference arm */
 
-/* ---------------------------------------------------------------- reporting */
-
-enum { MAX_SHOWN = 30 };
-static int g_failed;      /* failed checks in the current test */
-static char g_ctx[512];   /* the command (or case) being checked, printed with every failure */
-
-static void report(const char *file, int line, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void report(const char *file, int line, const char *fmt, ...)
-{
-    if (++g_failed > MAX_SHOWN)
-        return;
-    char what[2048];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(what, sizeof what, fmt, ap);
-    va_end(ap);
-    print_error("%s:%d: [%s] %s\n", file, line, g_ctx, what);
-}
-
-static void finish(void)
-{
-    int n = g_failed;
-    g_failed = 0;
-    if (n > 0)
-        fail_msg("%d check(s) failed%s", n, n > MAX_SHOWN ? " (the first ones shown)" : "");
-}
-
-#define CHECK(cond, ...)                              \
-    do {                                              \
-        if (!(cond))                                  \
-            report(__FILE__, __LINE__, __VA_ARGS__);  \
-    } while (0)
-
 /* ---------------------------------------------------------------- running the binary */
 
-enum { MAX_ARGS = 64, CHILD_TIMEOUT_S = 60 };
-
-struct run {
-    char cmd[4096];   /* the command line, for messages */
-    char *out;        /* stdout, NUL-terminated */
-    size_t out_len;
-    char *err;        /* stderr, NUL-terminated */
-    int status;       /* exit status; 128 + signal when killed; -1 when it could not run */
-};
-
-static const char *g_bin = "build/flexid";
-static char g_dir[64];   /* temporary directory for the files the tests write */
-
-static void append(char **p, size_t *n, size_t *cap, const char *data, size_t len)
-{
-    if (*n + len + 1 > *cap) {
-        size_t c = *cap ? *cap : 4096;
-        while (c < *n + len + 1)
-            c *= 2;
-        char *q = realloc(*p, c);
-        if (!q) {
-            fprintf(stderr, "out of memory\n");
-            exit(99);
-        }
-        *p = q;
-        *cap = c;
-    }
-    memcpy(*p + *n, data, len);
-    *n += len;
-    (*p)[*n] = '\0';
-}
-
-static void run_free(struct run *r)
-{
-    free(r->out);
-    free(r->err);
-    r->out = r->err = NULL;
-}
-
-/* Runs argv[0] = "flexid" as $FLEXID with stdin from `stdin_file` (NULL: /dev/null). */
-static void run_argv(struct run *r, const char *stdin_file, const char *const *args)
-{
-    char *argv[MAX_ARGS + 1];
-    int argc = 0;
-    argv[argc++] = (char *)g_bin;
-    size_t used = (size_t)snprintf(r->cmd, sizeof r->cmd, "%s", g_bin);
-    for (; args[argc - 1] && argc < MAX_ARGS; argc++) {
-        argv[argc] = (char *)args[argc - 1];
-        if (used < sizeof r->cmd)
-            used += (size_t)snprintf(r->cmd + used, sizeof r->cmd - used, " %s", argv[argc]);
-    }
-    argv[argc] = NULL;
-    if (stdin_file && used < sizeof r->cmd)
-        snprintf(r->cmd + used, sizeof r->cmd - used, " < %s", stdin_file);
-    r->out = r->err = NULL;
-    r->out_len = 0;
-    r->status = -1;
-    size_t on = 0, ocap = 0, en = 0, ecap = 0;
-    append(&r->out, &on, &ocap, "", 0);
-    append(&r->err, &en, &ecap, "", 0);
-
-    int po[2], pe[2];
-    if (pipe(po) != 0 || pipe(pe) != 0) {
-        append(&r->err, &en, &ecap, "pipe failed", 11);
-        return;
-    }
-    fflush(stdout);
-    fflush(stderr);
-    pid_t pid = fork();
-    if (pid < 0) {
-        append(&r->err, &en, &ecap, "fork failed", 11);
-        close(po[0]);
-        close(po[1]);
-        close(pe[0]);
-        close(pe[1]);
-        return;
-    }
-    if (pid == 0) {
-        int in = open(stdin_file ? stdin_file : "/dev/null", O_RDONLY);
-        if (in >= 0) {
-            dup2(in, 0);
-            close(in);
-        }
-        dup2(po[1], 1);
-        dup2(pe[1], 2);
-        close(po[0]);
-        close(po[1]);
-        close(pe[0]);
-        close(pe[1]);
-        alarm(CHILD_TIMEOUT_S); /* survives exec: a hung binary is killed by SIGALRM */
-        execvp(argv[0], argv);
-        fprintf(stderr, "cannot run %s: %s\n", argv[0], strerror(errno));
-        _exit(127);
-    }
-    close(po[1]);
-    close(pe[1]);
-    struct pollfd fds[2] = {{po[0], POLLIN, 0}, {pe[0], POLLIN, 0}};
-    int open_fds = 2;
-    char chunk[65536];
-    while (open_fds > 0) {
-        if (poll(fds, 2, -1) < 0) {
-            if (errno == EINTR)
-                continue;
-            break;
-        }
-        for (int k = 0; k < 2; k++) {
-            if (fds[k].fd < 0 || !(fds[k].revents & (POLLIN | POLLHUP | POLLERR)))
-                continue;
-            ssize_t got = read(fds[k].fd, chunk, sizeof chunk);
-            if (got > 0) {
-                if (k == 0)
-                    append(&r->out, &on, &ocap, chunk, (size_t)got);
-                else
-                    append(&r->err, &en, &ecap, chunk, (size_t)got);
-            } else if (got == 0 || errno != EINTR) {
-                close(fds[k].fd);
-                fds[k].fd = -1;
-                open_fds--;
-            }
-        }
-    }
-    r->out_len = on;
-    int st = 0;
-    while (waitpid(pid, &st, 0) < 0 && errno == EINTR)
-        ;
-    r->status = WIFEXITED(st) ? WEXITSTATUS(st) : WIFSIGNALED(st) ? 128 + WTERMSIG(st) : -1;
-}
-
-#define RUN(r, ...)                                                    \
-    do {                                                               \
-        const char *run_args_[] = {__VA_ARGS__, NULL};                 \
-        run_argv((r), NULL, run_args_);                                \
-        snprintf(g_ctx, sizeof g_ctx, "%.480s", (r)->cmd);                 \
+/* Runs flexid with the arguments (stdin /dev/null, or the file `file`); the command becomes the
+ * context of the checks that follow. */
+#define RUN(r, ...)                                    \
+    do {                                               \
+        const char *run_args_[] = {__VA_ARGS__, NULL}; \
+        run_lists((r), run_args_, NULL);               \
+        set_ctx("%.480s", (r)->cmd);                   \
     } while (0)
-#define RUN_STDIN(r, file, ...)                                        \
-    do {                                                               \
-        const char *run_args_[] = {__VA_ARGS__, NULL};                 \
-        run_argv((r), (file), run_args_);                              \
-        snprintf(g_ctx, sizeof g_ctx, "%.480s", (r)->cmd);                 \
+#define RUN_STDIN(r, file, ...)                        \
+    do {                                               \
+        const char *run_args_[] = {__VA_ARGS__, NULL}; \
+        struct args stdin_args_ = {0};                 \
+        args_list(&stdin_args_, run_args_);            \
+        run_args_from((r), &stdin_args_, (file));      \
+        set_ctx("%.480s", (r)->cmd);                   \
     } while (0)
 
 /* Exit status as expected; otherwise print both streams (shortened). */
@@ -227,42 +66,10 @@ static int check_exit_at(const char *file, int line, const struct run *r, int ex
 
 /* ---------------------------------------------------------------- files and text */
 
-static void path_in_dir(char *buf, size_t size, const char *name)
-{
-    snprintf(buf, size, "%s/%s", g_dir, name);
-}
-
-static void write_text(const char *path, const char *text)
-{
-    FILE *f = fopen(path, "wb");
-    if (!f)
-        fail_msg("cannot write %s: %s", path, strerror(errno));
-    fputs(text, f);
-    fclose(f);
-}
-
 static long file_size(const char *path)
 {
     struct stat st;
     return stat(path, &st) == 0 ? (long)st.st_size : -1;
-}
-
-/* The whole file, NUL-terminated (caller frees); NULL if it cannot be read. */
-static char *read_all(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    char *p = NULL;
-    size_t n = 0, cap = 0;
-    char chunk[65536];
-    size_t got;
-    append(&p, &n, &cap, "", 0);
-    while ((got = fread(chunk, 1, sizeof chunk, f)) > 0)
-        append(&p, &n, &cap, chunk, got);
-    fclose(f);
-    *len = n;
-    return p;
 }
 
 /* Lines of a text, split in place: lines[i] NUL-terminated, '\r' dropped, '#' lines skipped. */
@@ -320,17 +127,6 @@ static int parse_number(const char *s, double *x)
     *x = strtod(s, &end);
     return end != s && *end == '\0' && errno == 0 && isfinite(*x);
 }
-
-static int contains_ci(const char *hay, const char *needle)
-{
-    size_t n = strlen(needle);
-    for (const char *p = hay; *p; p++)
-        if (strncasecmp(p, needle, n) == 0)
-            return 1;
-    return 0;
-}
-
-static int near(double got, double want, double rel) { return fabs(got - want) <= rel * fabs(want); }
 
 /* A CSV table from a command's stdout: header fields and the numeric columns wanted. */
 struct table {
@@ -393,7 +189,7 @@ static int model_freqs(const char *at, const char *lock, char family, double *f,
         static struct table t;
         table_parse(&t, r.out);
         int cf = column_of(t.header, t.nh, "family"), cq = column_of(t.header, t.nh, "freq");
-        CHECK(cf >= 0 && cq >= 0, "freq CSV without family/freq columns");
+        EXPECT(cf >= 0 && cq >= 0, "freq CSV without family/freq columns");
         for (int i = 0; cf >= 0 && cq >= 0 && i < t.nrows && n < max; i++) {
             double x;
             if (t.cells[i][cf][0] == family && parse_number(t.cells[i][cq], &x) && x > 0)
@@ -412,15 +208,15 @@ static int model_freqs(const char *at, const char *lock, char family, double *f,
 static int check_bode_csv(const struct run *r, int n_expected, double f0, double f1, double *f,
                           double *db, double *ph)
 {
-    CHECK(!contains_ci(r->out, "nan") && !contains_ci(r->out, "inf"),
-          "nan or inf in the output:\n%.400s", r->out);
+    EXPECT(!find_ci(r->out, "nan") && !find_ci(r->out, "inf"),
+           "nan or inf in the output:\n%.400s", r->out);
     static struct table t;
     table_parse(&t, r->out);
-    CHECK(t.nh == 3 && strcmp(t.header[0], "freq") == 0 && strcmp(t.header[1], "magnitude_db") == 0
-              && strcmp(t.header[2], "phase_deg") == 0,
-          "header \"%.60s\", expected freq,magnitude_db,phase_deg", r->out);
+    EXPECT(t.nh == 3 && strcmp(t.header[0], "freq") == 0 && strcmp(t.header[1], "magnitude_db") == 0
+               && strcmp(t.header[2], "phase_deg") == 0,
+           "header \"%.60s\", expected freq,magnitude_db,phase_deg", r->out);
     int n = t.nrows;
-    CHECK(n == n_expected, "%d rows, expected %d", n, n_expected);
+    EXPECT(n == n_expected, "%d rows, expected %d", n, n_expected);
     if (n > MAX_LINES - 1)
         n = MAX_LINES - 1;
     t.nrows = n;
@@ -428,8 +224,8 @@ static int check_bode_csv(const struct run *r, int n_expected, double f0, double
     table_numbers(&t, "magnitude_db", db);
     table_numbers(&t, "phase_deg", ph);
     if (n >= 2) {
-        CHECK(near(f[0], f0, 1e-6), "first frequency %.10g, expected %.10g", f[0], f0);
-        CHECK(near(f[n - 1], f1, 1e-6), "last frequency %.10g, expected %.10g", f[n - 1], f1);
+        EXPECT(near(f[0], f0, 1e-6, 0), "first frequency %.10g, expected %.10g", f[0], f0);
+        EXPECT(near(f[n - 1], f1, 1e-6, 0), "last frequency %.10g, expected %.10g", f[n - 1], f1);
         double step = log(f1 / f0) / (n - 1);
         int bad = 0;
         for (int i = 1; i < n && bad < 3; i++) {
@@ -440,7 +236,8 @@ static int check_bode_csv(const struct run *r, int n_expected, double f0, double
             }
         }
         for (int i = 0; i < n; i++)
-            CHECK(fabs(ph[i]) <= 180.0 + 1e-9, "row %d: phase %g outside [-180, 180]", i + 2, ph[i]);
+            EXPECT(fabs(ph[i]) <= 180.0 + 1e-9, "row %d: phase %g outside [-180, 180]", i + 2,
+                   ph[i]);
     }
     table_free(&t);
     return n;
@@ -452,8 +249,8 @@ static void test_bode_csv_grid(void **state)
     static double f[MAX_LINES], db[MAX_LINES], ph[MAX_LINES];
     double ft[16], fr[16];
     int nt = model_freqs("0,60,60", NULL, 't', ft, 16), nr = model_freqs("0,60,60", NULL, 'r', fr, 16);
-    CHECK(nt == 2 && nr == 2, "freq at 0,60,60: %d t and %d r flexible modes, expected 2 and 2", nt,
-          nr);
+    EXPECT(nt == 2 && nr == 2, "freq at 0,60,60: %d t and %d r flexible modes, expected 2 and 2",
+           nt, nr);
     double lo = 1e300, hi = 0;
     for (int i = 0; i < nt; i++) {
         lo = fmin(lo, ft[i]);
@@ -484,10 +281,10 @@ static void test_bode_csv_grid(void **state)
     if (CHECK_EXIT(&r, 0) && check_bode_csv(&r, 2, 0.001, 0.01, f, db, ph) == 2)
         for (int i = 0; i < 2; i++) {
             double want = 20 * log10(1 / (jz * f[i] * f[i]));
-            CHECK(fabs(db[i] - want) <= 0.01, "th1/tau1 at w %g: %.6f dB, 1/(J w^2) gives %.6f dB",
-                  f[i], db[i], want);
-            CHECK(fabs(fabs(ph[i]) - 180) <= 1, "th1/tau1 at w %g: phase %g, expected -180", f[i],
-                  ph[i]);
+            EXPECT(fabs(db[i] - want) <= 0.01, "th1/tau1 at w %g: %.6f dB, 1/(J w^2) gives %.6f dB",
+                   f[i], db[i], want);
+            EXPECT(fabs(fabs(ph[i]) - 180) <= 1, "th1/tau1 at w %g: phase %g, expected -180", f[i],
+                   ph[i]);
         }
     run_free(&r);
     RUN(&r, "bode", "--at", "0,60,60", "--input", "tau1", "--output", "tip.at", "--format", "csv",
@@ -495,15 +292,15 @@ static void test_bode_csv_grid(void **state)
     if (CHECK_EXIT(&r, 0) && check_bode_csv(&r, 2, 0.001, 0.01, f, db, ph) == 2)
         for (int i = 0; i < 2; i++) {
             double want = 20 * log10(rtip / jz);
-            CHECK(fabs(db[i] - want) <= 0.01, "tip.at/tau1 at w %g: %.6f dB, r_tip/J gives %.6f dB",
-                  f[i], db[i], want);
+            EXPECT(fabs(db[i] - want) <= 0.01,
+                   "tip.at/tau1 at w %g: %.6f dB, r_tip/J gives %.6f dB", f[i], db[i], want);
         }
     run_free(&r);
     RUN(&r, "bode", "--at", "0,60,60", "--input", "tau1", "--output", "vy2", "--format", "csv",
         "--from", "0.001", "--to", "0.01", "--points", "2");
     if (CHECK_EXIT(&r, 0) && check_bode_csv(&r, 2, 0.001, 0.01, f, db, ph) == 2)
-        CHECK(fabs(db[1] - db[0]) <= 0.01, "vy2/tau1: %.6f dB at 0.001, %.6f dB at 0.01 (flat)",
-              db[0], db[1]);
+        EXPECT(fabs(db[1] - db[0]) <= 0.01, "vy2/tau1: %.6f dB at 0.001, %.6f dB at 0.01 (flat)",
+               db[0], db[1]);
     run_free(&r);
 
     /* --unit hz: the same response on a grid in Hz */
@@ -520,17 +317,17 @@ static void test_bode_csv_grid(void **state)
         "--from", "0.2", "--to", "3", "--points", "9", "--unit", "hz");
     int n2 = CHECK_EXIT(&r, 0) ? check_bode_csv(&r, 9, 0.2, 3.0, f, db, ph) : 0;
     for (int i = 0; i < n1 && i < n2; i++)
-        CHECK(fabs(db[i] - dbn[i]) <= 1e-4 && fabs(ph[i] - phn[i]) <= 1e-2,
-              "row %d: %g Hz gives %.6f dB %.4f deg, %g norm gives %.6f dB %.4f deg", i + 2, f[i],
-              db[i], ph[i], fn[i], dbn[i], phn[i]);
+        EXPECT(fabs(db[i] - dbn[i]) <= 1e-4 && fabs(ph[i] - phn[i]) <= 1e-2,
+               "row %d: %g Hz gives %.6f dB %.4f deg, %g norm gives %.6f dB %.4f deg", i + 2, f[i],
+               db[i], ph[i], fn[i], dbn[i], phn[i]);
     run_free(&r);
 
     RUN(&r, "bode", "--at", "0,60,60", "--input", "tau1", "--output", "th1", "--points", "5");
     if (CHECK_EXIT(&r, 0))
-        CHECK(!contains_ci(r.out, "nan") && !contains_ci(r.out, "inf") && r.out_len > 50,
-              "table format output:\n%.400s", r.out);
+        EXPECT(!find_ci(r.out, "nan") && !find_ci(r.out, "inf") && r.out_len > 50,
+               "table format output:\n%.400s", r.out);
     run_free(&r);
-    finish();
+    end_test();
 }
 
 /* ---------------------------------------------------------------- b: several outputs */
@@ -545,14 +342,14 @@ static void test_bode_several_outputs(void **state)
         "csv", "--points", "50");
     static struct table t;
     if (CHECK_EXIT(&r, 0)) {
-        CHECK(!contains_ci(r.out, "nan") && !contains_ci(r.out, "inf"), "nan or inf in:\n%.400s",
-              r.out);
+        EXPECT(!find_ci(r.out, "nan") && !find_ci(r.out, "inf"), "nan or inf in:\n%.400s",
+               r.out);
         table_parse(&t, r.out);
-        CHECK(t.nh == 4 && strcmp(t.header[0], "freq") == 0 &&
-                  strcmp(t.header[1], "magnitude_db") == 0 &&
-                  strcmp(t.header[2], "phase_deg") == 0 && strcmp(t.header[3], "output") == 0,
-              "header: expected freq,magnitude_db,phase_deg,output");
-        CHECK(t.nrows == 3 * npts, "%d rows, expected %d", t.nrows, 3 * npts);
+        EXPECT(t.nh == 4 && strcmp(t.header[0], "freq") == 0 &&
+                   strcmp(t.header[1], "magnitude_db") == 0 &&
+                   strcmp(t.header[2], "phase_deg") == 0 && strcmp(t.header[3], "output") == 0,
+               "header: expected freq,magnitude_db,phase_deg,output");
+        EXPECT(t.nrows == 3 * npts, "%d rows, expected %d", t.nrows, 3 * npts);
         /* each output's rows equal a run with that output alone */
         for (int o = 0; o < 3 && t.nh == 4; o++) {
             struct run single;
@@ -565,15 +362,15 @@ static void test_bode_several_outputs(void **state)
                 for (int i = 0; i < t.nrows; i++) {
                     if (t.ncells[i] < 4 || strcmp(t.cells[i][3], names[o]) != 0)
                         continue;
-                    CHECK(k < ts.nrows && strcmp(t.cells[i][0], ts.cells[k][0]) == 0 &&
-                              strcmp(t.cells[i][1], ts.cells[k][1]) == 0 &&
-                              strcmp(t.cells[i][2], ts.cells[k][2]) == 0,
-                          "output %s, its row %d: %s,%s,%s; alone: %s", names[o], k + 1,
-                          t.cells[i][0], t.cells[i][1], t.cells[i][2],
-                          k < ts.nrows ? ts.lines[k + 1] : "(no such row)");
+                    EXPECT(k < ts.nrows && strcmp(t.cells[i][0], ts.cells[k][0]) == 0 &&
+                               strcmp(t.cells[i][1], ts.cells[k][1]) == 0 &&
+                               strcmp(t.cells[i][2], ts.cells[k][2]) == 0,
+                           "output %s, its row %d: %s,%s,%s; alone: %s", names[o], k + 1,
+                           t.cells[i][0], t.cells[i][1], t.cells[i][2],
+                           k < ts.nrows ? ts.lines[k + 1] : "(no such row)");
                     k++;
                 }
-                CHECK(k == npts, "output %s: %d rows, expected %d", names[o], k, npts);
+                EXPECT(k == npts, "output %s: %d rows, expected %d", names[o], k, npts);
                 table_free(&ts);
             }
             run_free(&single);
@@ -598,15 +395,15 @@ static void test_bode_several_outputs(void **state)
             RUN(&r, "bode", "--at", DECOUPLED[i][0], "--input", DECOUPLED[i][2], "--output",
                 DECOUPLED[i][3], "--format", "csv", "--points", "20");
         CHECK_EXIT(&r, 2);
-        CHECK(!contains_ci(r.out, "inf") && !contains_ci(r.out, "nan"),
-              "stdout has -inf/nan rows:\n%.300s", r.out);
-        CHECK(r.err[0] != '\0' && strstr(r.err, strrchr(DECOUPLED[i][3], ',') ?
-                                                    strrchr(DECOUPLED[i][3], ',') + 1 :
-                                                    DECOUPLED[i][3]),
-              "stderr does not name the decoupled output: \"%s\"", r.err);
+        EXPECT(!find_ci(r.out, "inf") && !find_ci(r.out, "nan"),
+               "stdout has -inf/nan rows:\n%.300s", r.out);
+        EXPECT(r.err[0] != '\0' && strstr(r.err, strrchr(DECOUPLED[i][3], ',') ?
+                                                     strrchr(DECOUPLED[i][3], ',') + 1 :
+                                                     DECOUPLED[i][3]),
+               "stderr does not name the decoupled output: \"%s\"", r.err);
         run_free(&r);
     }
-    finish();
+    end_test();
 }
 
 /* ---------------------------------------------------------------- c: sweep, peaks, fit */
@@ -616,14 +413,14 @@ static void test_sweep_peaks_fit(void **state)
     (void)state;
     double ft[16];
     int nt = model_freqs("0,60,60", "2,3", 't', ft, 16);
-    CHECK(nt == 2, "freq --at 0,60,60 --lock 2,3: %d flexible t modes, expected 2 (notes 6)", nt);
+    EXPECT(nt == 2, "freq --at 0,60,60 --lock 2,3: %d flexible t modes, expected 2 (notes 6)", nt);
     static const char *const SEEDS[] = {"1", "2"};
     static const char *const NOISE[] = {"0.01", "0.03"};
     for (int si = 0; si < 2; si++)
         for (int ni = 0; ni < 2; ni++) {
             char sweep[128], peaks[128];
-            path_in_dir(sweep, sizeof sweep, "sweep.csv");
-            path_in_dir(peaks, sizeof peaks, "peaks.csv");
+            tmp_path(sweep, sizeof sweep, "sweep.csv");
+            tmp_path(peaks, sizeof peaks, "peaks.csv");
             struct run r;
             RUN(&r, "simulate", "--sweep", "--at", "0,60,60", "--lock", "2,3", "--input", "tau1",
                 "--output", "elbow.at", "--zeta", "0.02", "--noise", NOISE[ni], "--seed",
@@ -645,32 +442,32 @@ static void test_sweep_peaks_fit(void **state)
                                                "theta3_deg", "family", "freq", "sigma", "lock",
                                                "zeta"};
             for (int c = 0; c < 9; c++)
-                CHECK(c < t.nh && strcmp(t.header[c], COLS[c]) == 0, "column %d: %s, expected %s",
-                      c + 1, c < t.nh ? t.header[c] : "(none)", COLS[c]);
-            CHECK(t.nrows == nt, "%d peaks, expected the %d flexible t modes of freq:\n%s",
-                  t.nrows, nt, r.out);
+                EXPECT(c < t.nh && strcmp(t.header[c], COLS[c]) == 0, "column %d: %s, expected %s",
+                       c + 1, c < t.nh ? t.header[c] : "(none)", COLS[c]);
+            EXPECT(t.nrows == nt, "%d peaks, expected the %d flexible t modes of freq:\n%s",
+                   t.nrows, nt, r.out);
             double f[16], z[16];
             if (t.nrows <= 16 && table_numbers(&t, "freq", f) && table_numbers(&t, "zeta", z)) {
                 /* each peak within 1% of a distinct model mode: both lists ascending */
                 for (int i = 0; i < t.nrows && i < nt; i++) {
-                    CHECK(i == 0 || f[i] > f[i - 1], "peaks not in ascending frequency");
-                    CHECK(near(f[i], ft[i], 0.01), "peak %d at %.6g, model mode %.6g (1%%)", i + 1,
-                          f[i], ft[i]);
-                    CHECK(near(z[i], 0.02, 0.3), "peak %d: half-power zeta %.4g, true 0.02 (30%%)",
-                          i + 1, z[i]);
+                    EXPECT(i == 0 || f[i] > f[i - 1], "peaks not in ascending frequency");
+                    EXPECT(near(f[i], ft[i], 0.01, 0), "peak %d at %.6g, model mode %.6g (1%%)",
+                           i + 1, f[i], ft[i]);
+                    EXPECT(near(z[i], 0.02, 0.3, 0),
+                           "peak %d: half-power zeta %.4g, true 0.02 (30%%)", i + 1, z[i]);
                 }
                 for (int i = 0; i < t.nrows; i++) {
-                    CHECK(t.ncells[i] >= 8 && strcmp(t.cells[i][0], "c1") == 0 &&
-                              strcmp(t.cells[i][4], "t") == 0,
-                          "row %d: config/family: %s", i + 2, t.lines[i + 1]);
+                    EXPECT(t.ncells[i] >= 8 && strcmp(t.cells[i][0], "c1") == 0 &&
+                               strcmp(t.cells[i][4], "t") == 0,
+                           "row %d: config/family: %s", i + 2, t.lines[i + 1]);
                     double a1, a2, a3;
-                    CHECK(t.ncells[i] >= 8 && parse_number(t.cells[i][1], &a1) && a1 == 0 &&
-                              parse_number(t.cells[i][2], &a2) && a2 == 60 &&
-                              parse_number(t.cells[i][3], &a3) && a3 == 60,
-                          "row %d: angles, expected 0,60,60", i + 2);
-                    CHECK(t.ncells[i] >= 8 && strcmp(t.cells[i][7], "2 3") == 0,
-                          "row %d: lock \"%s\", expected \"2 3\"", i + 2,
-                          t.ncells[i] >= 8 ? t.cells[i][7] : "");
+                    EXPECT(t.ncells[i] >= 8 && parse_number(t.cells[i][1], &a1) && a1 == 0 &&
+                               parse_number(t.cells[i][2], &a2) && a2 == 60 &&
+                               parse_number(t.cells[i][3], &a3) && a3 == 60,
+                           "row %d: angles, expected 0,60,60", i + 2);
+                    EXPECT(t.ncells[i] >= 8 && strcmp(t.cells[i][7], "2 3") == 0,
+                           "row %d: lock \"%s\", expected \"2 3\"", i + 2,
+                           t.ncells[i] >= 8 ? t.cells[i][7] : "");
                 }
             }
             table_free(&t);
@@ -682,7 +479,7 @@ static void test_sweep_peaks_fit(void **state)
             unlink(peaks);
             unlink(sweep);
         }
-    finish();
+    end_test();
 }
 
 /* ---------------------------------------------------------------- d: pictures */
@@ -690,20 +487,20 @@ static void test_sweep_peaks_fit(void **state)
 static void check_picture(const char *path, const char *ext)
 {
     long size = file_size(path);
-    CHECK(size > 10240, "%s: size %ld, expected > 10 kB", path, size);
+    EXPECT(size > 10240, "%s: size %ld, expected > 10 kB", path, size);
     size_t len = 0;
-    char *data = read_all(path, &len);
+    char *data = slurp(path, &len);
     if (!data) {
         report(__FILE__, __LINE__, "%s: cannot read (%s)", path, strerror(errno));
         return;
     }
     if (strcmp(ext, "png") == 0) {
-        CHECK(len >= 8 && memcmp(data, "\x89PNG\r\n\x1a\n", 8) == 0, "%s: no PNG signature", path);
-        CHECK(len >= 12 && memcmp(data + len - 8, "IEND", 4) == 0, "%s: no IEND chunk at the end",
-              path);
+        EXPECT(len >= 8 && memcmp(data, "\x89PNG\r\n\x1a\n", 8) == 0, "%s: no PNG signature", path);
+        EXPECT(len >= 12 && memcmp(data + len - 8, "IEND", 4) == 0, "%s: no IEND chunk at the end",
+               path);
     } else {
-        CHECK(strstr(data, "<svg") != NULL, "%s: no <svg", path);
-        CHECK(strstr(data, "</svg>") != NULL, "%s: no </svg> (incomplete)", path);
+        EXPECT(strstr(data, "<svg") != NULL, "%s: no <svg", path);
+        EXPECT(strstr(data, "</svg>") != NULL, "%s: no </svg> (incomplete)", path);
     }
     free(data);
 }
@@ -712,7 +509,7 @@ static void test_plots(void **state)
 {
     (void)state;
     char pdir[128], sweep[192];
-    path_in_dir(pdir, sizeof pdir, "plots");
+    tmp_path(pdir, sizeof pdir, "plots");
     if (mkdir(pdir, 0700) != 0)
         fail_msg("mkdir %s: %s", pdir, strerror(errno));
     snprintf(sweep, sizeof sweep, "%s/measured.csv", pdir);
@@ -754,7 +551,7 @@ static void test_plots(void **state)
             run_free(&r);
         }
     /* nothing but the pictures and the sweep: no temporary files left behind */
-    snprintf(g_ctx, sizeof g_ctx, "listing %s", pdir);
+    set_ctx("listing %s", pdir);
     DIR *d = opendir(pdir);
     if (!d)
         fail_msg("opendir %s: %s", pdir, strerror(errno));
@@ -772,11 +569,11 @@ static void test_plots(void **state)
                 snprintf(want, sizeof want, "%s.%s", KINDS[k], EXTS[e]);
                 known = strcmp(n, want) == 0;
             }
-        CHECK(known, "unexpected file %s/%s (a temporary file left behind?)", pdir, n);
+        EXPECT(known, "unexpected file %s/%s (a temporary file left behind?)", pdir, n);
     }
     closedir(d);
-    CHECK(count == 2 * NKINDS + 1, "%d files, expected %d", count, 2 * NKINDS + 1);
-    finish();
+    EXPECT(count == 2 * NKINDS + 1, "%d files, expected %d", count, 2 * NKINDS + 1);
+    end_test();
 }
 
 /* ---------------------------------------------------------------- e: bad input */
@@ -822,7 +619,7 @@ static void test_bad_input(void **state)
         {"empty.csv", NULL, -1, NULL, 0},
     };
     char good[160];
-    path_in_dir(good, sizeof good, "good.csv");
+    tmp_path(good, sizeof good, "good.csv");
     write_sweep(good, "freq,magnitude,phase_deg", 0, NULL, 40);
     struct run r;
     RUN(&r, "peaks", good);
@@ -832,7 +629,7 @@ static void test_bad_input(void **state)
     for (size_t i = 0; i < sizeof SWEEPS / sizeof SWEEPS[0]; i++) {
         const struct bad_sweep *s = &SWEEPS[i];
         char path[160], plot[200], row[64];
-        path_in_dir(path, sizeof path, s->name);
+        tmp_path(path, sizeof path, s->name);
         const char *bad_row = s->bad_row;
         if (strcmp(s->name, "repeated.csv") == 0) {
             snprintf(row, sizeof row, "%.6f,1.0,0", 0.5 * pow(1.08, s->bad_line - 3));
@@ -842,7 +639,7 @@ static void test_bad_input(void **state)
             write_sweep(path, s->header, s->bad_line, bad_row, s->npoints);
         else
             write_text(path, "");
-        snprintf(plot, sizeof plot, "%s/bad-%s.svg", g_dir, s->name);
+        snprintf(plot, sizeof plot, "%s/bad-%s.svg", tmp_dir(), s->name);
         for (int cmd = 0; cmd < 2; cmd++) {
             if (cmd == 0)
                 RUN(&r, "peaks", path);
@@ -855,17 +652,17 @@ static void test_bad_input(void **state)
                 snprintf(where, sizeof where, "%s:%d:", path, s->bad_line);
             else
                 snprintf(where, sizeof where, "%s", path);
-            CHECK(strstr(r.err, where) != NULL, "stderr does not name %s: \"%s\"", where, r.err);
-            CHECK(r.out_len == 0, "data on stdout despite the error:\n%.300s", r.out);
-            CHECK(file_size(plot) < 0, "a plot %s was written despite the error", plot);
+            EXPECT(strstr(r.err, where) != NULL, "stderr does not name %s: \"%s\"", where, r.err);
+            EXPECT(r.out_len == 0, "data on stdout despite the error:\n%.300s", r.out);
+            EXPECT(file_size(plot) < 0, "a plot %s was written despite the error", plot);
             run_free(&r);
         }
     }
 
     /* options; `must` is a text the message must contain */
     char noplace[] = "/nonexistent-flexid-dir/x.svg", pdf[160], noext[160];
-    path_in_dir(pdf, sizeof pdf, "x.pdf");
-    path_in_dir(noext, sizeof noext, "x");
+    tmp_path(pdf, sizeof pdf, "x.pdf");
+    tmp_path(noext, sizeof noext, "x");
     static const char *const B[] = {"bode", "--at", "0,60,60", "--input", "tau1", "--format", "csv"};
 #define BODE B[0], B[1], B[2], B[3], B[4], B[5], B[6]
     struct {
@@ -898,67 +695,19 @@ static void test_bad_input(void **state)
     };
 #undef BODE
     for (size_t i = 0; i < sizeof CASES / sizeof CASES[0]; i++) {
-        run_argv(&r, NULL, CASES[i].args);
-        snprintf(g_ctx, sizeof g_ctx, "%.480s", r.cmd);
+        run_lists(&r, CASES[i].args, NULL);
+        set_ctx("%.480s", r.cmd);
         CHECK_EXIT(&r, 2);
-        CHECK(strstr(r.err, CASES[i].must) != NULL, "stderr does not mention %s: \"%s\"",
-              CASES[i].must, r.err);
-        CHECK(r.out_len == 0, "data on stdout despite the error:\n%.300s", r.out);
+        EXPECT(strstr(r.err, CASES[i].must) != NULL, "stderr does not mention %s: \"%s\"",
+               CASES[i].must, r.err);
+        EXPECT(r.out_len == 0, "data on stdout despite the error:\n%.300s", r.out);
         run_free(&r);
     }
-    CHECK(file_size(pdf) < 0 && file_size(noext) < 0, "a refused plot file was written");
-    finish();
+    EXPECT(file_size(pdf) < 0 && file_size(noext) < 0, "a refused plot file was written");
+    end_test();
 }
 
 /* ---------------------------------------------------------------- main */
-
-static void remove_tree(const char *dir)
-{
-    DIR *d = opendir(dir);
-    if (!d)
-        return;
-    struct dirent *ent;
-    while ((ent = readdir(d)) != NULL) {
-        if (strcmp(ent->d_name, ".") == 0 || strcmp(ent->d_name, "..") == 0)
-            continue;
-        char path[512];
-        snprintf(path, sizeof path, "%s/%s", dir, ent->d_name);
-        struct stat st;
-        if (lstat(path, &st) == 0 && S_ISDIR(st.st_mode))
-            remove_tree(path);
-        else
-            unlink(path);
-    }
-    closedir(d);
-    rmdir(dir);
-}
-
-static int group_setup(void **state)
-{
-    (void)state;
-    const char *bin = getenv("FLEXID");
-    if (bin && bin[0])
-        g_bin = bin;
-    snprintf(g_dir, sizeof g_dir, "/tmp/flexid-bode-XXXXXX");
-    if (!mkdtemp(g_dir)) {
-        fprintf(stderr, "mkdtemp: %s\n", strerror(errno));
-        return -1;
-    }
-    if (access(g_bin, X_OK) != 0) {
-        fprintf(stderr, "%s: not executable (build it with make; run from the repository root)\n",
-                g_bin);
-        remove_tree(g_dir);
-        return -1;
-    }
-    return 0;
-}
-
-static int group_teardown(void **state)
-{
-    (void)state;
-    remove_tree(g_dir);
-    return 0;
-}
 
 int main(void)
 {
@@ -969,5 +718,5 @@ int main(void)
         cmocka_unit_test(test_plots),
         cmocka_unit_test(test_bad_input),
     };
-    return cmocka_run_group_tests(tests, group_setup, group_teardown);
+    return cmocka_run_group_tests(tests, harness_setup, harness_teardown);
 }

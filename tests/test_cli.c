@@ -11,25 +11,18 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
-#include <dirent.h>
-#include <errno.h>
-#include <fcntl.h>
-#include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/types.h>
-#include <sys/wait.h>
-#include <unistd.h>
+
+#include "cli_harness.h"
 
 /* ------------------------------------------------------------------------------------------
- * Small math without libm: the test is linked with -lcmocka only.
+ * Small math of the test's own for the expected values: Newton's square root, a sine series.
  * ---------------------------------------------------------------------------------------- */
 
 #define PI 3.14159265358979323846
 #define REF_OMEGA 7.631 /* rad/s per normalized frequency unit of the reference arm */
-
-static double absd(double x) { return x < 0 ? -x : x; }
 
 static double sqrtd(double x)
 {
@@ -62,286 +55,9 @@ static double sin_deg(double deg)
 
 static double cos_deg(double deg) { return sin_deg(90 - deg); }
 
-static int near(double got, double want, double rel, double abs_tol)
-{
-    return absd(got - want) <= rel * absd(want) + abs_tol;
-}
-
 /* ------------------------------------------------------------------------------------------
- * Running the binary: fork/execvp, stdout and stderr captured through pipes.
+ * What a good and a bad run look like here.
  * ---------------------------------------------------------------------------------------- */
-
-enum { MAX_ARGS = 64, CHILD_TIMEOUT_S = 120 };
-
-struct buf {
-    char *p;
-    size_t n, cap;
-};
-
-static void buf_add(struct buf *b, const char *data, size_t len)
-{
-    if (b->n + len + 1 > b->cap) {
-        size_t cap = b->cap ? b->cap : 4096;
-        while (cap < b->n + len + 1)
-            cap *= 2;
-        char *p = realloc(b->p, cap);
-        if (!p) {
-            fprintf(stderr, "out of memory\n");
-            exit(99);
-        }
-        b->p = p;
-        b->cap = cap;
-    }
-    memcpy(b->p + b->n, data, len);
-    b->n += len;
-    b->p[b->n] = '\0';
-}
-
-struct run {
-    char *cmd;      /* the command line, shell-quoted, for messages */
-    char *out;      /* stdout, NUL-terminated */
-    size_t out_len;
-    char *err;      /* stderr, NUL-terminated */
-    size_t err_len;
-    int status;     /* exit status; 128 + signal when killed; -1 when it could not run */
-    int shown;      /* details already printed after a failed check */
-};
-
-static const char *g_bin = "build/flexid";
-static char g_dir[64];   /* temporary directory for the files the tests write */
-static int g_failed;     /* failed checks in the current test */
-
-static char *join_command(char *const argv[])
-{
-    struct buf b = {0};
-    for (size_t i = 0; argv[i]; i++) {
-        const char *a = argv[i];
-        if (i)
-            buf_add(&b, " ", 1);
-        int plain = a[0] != '\0';
-        for (const char *c = a; *c; c++)
-            if (!strchr("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789"
-                        "_-+=.,/:@%", *c))
-                plain = 0;
-        if (plain) {
-            buf_add(&b, a, strlen(a));
-            continue;
-        }
-        buf_add(&b, "'", 1);
-        for (const char *c = a; *c; c++) {
-            if (*c == '\'')
-                buf_add(&b, "'\\''", 4);
-            else
-                buf_add(&b, c, 1);
-        }
-        buf_add(&b, "'", 1);
-    }
-    if (!b.p)
-        buf_add(&b, "", 0);
-    return b.p;
-}
-
-static void run_argv(struct run *r, char *const argv[])
-{
-    memset(r, 0, sizeof *r);
-    r->status = -1;
-    r->cmd = join_command(argv);
-    struct buf out = {0}, err = {0};
-    buf_add(&out, "", 0);
-    buf_add(&err, "", 0);
-
-    int po[2], pe[2];
-    if (pipe(po) != 0) {
-        buf_add(&err, "pipe failed", 11);
-        goto done;
-    }
-    if (pipe(pe) != 0) {
-        close(po[0]);
-        close(po[1]);
-        buf_add(&err, "pipe failed", 11);
-        goto done;
-    }
-    fflush(stdout);
-    fflush(stderr);
-    pid_t pid = fork();
-    if (pid < 0) {
-        close(po[0]);
-        close(po[1]);
-        close(pe[0]);
-        close(pe[1]);
-        buf_add(&err, "fork failed", 11);
-        goto done;
-    }
-    if (pid == 0) {
-        int in = open("/dev/null", O_RDONLY);
-        if (in >= 0) {
-            dup2(in, 0);
-            close(in);
-        }
-        dup2(po[1], 1);
-        dup2(pe[1], 2);
-        close(po[0]);
-        close(po[1]);
-        close(pe[0]);
-        close(pe[1]);
-        alarm(CHILD_TIMEOUT_S); /* survives exec: a hung binary is killed by SIGALRM */
-        execvp(argv[0], argv);
-        fprintf(stderr, "cannot run %s: %s\n", argv[0], strerror(errno));
-        _exit(127);
-    }
-    close(po[1]);
-    close(pe[1]);
-    struct pollfd fds[2] = {{po[0], POLLIN, 0}, {pe[0], POLLIN, 0}};
-    int open_fds = 2;
-    while (open_fds > 0) {
-        if (poll(fds, 2, -1) < 0) {
-            if (errno == EINTR)
-                continue;
-            break;
-        }
-        for (int i = 0; i < 2; i++) {
-            if (fds[i].fd < 0 || !(fds[i].revents & (POLLIN | POLLHUP | POLLERR)))
-                continue;
-            char chunk[8192];
-            ssize_t got = read(fds[i].fd, chunk, sizeof chunk);
-            if (got > 0) {
-                buf_add(i ? &err : &out, chunk, (size_t)got);
-            } else if (got == 0 || errno != EINTR) {
-                close(fds[i].fd);
-                fds[i].fd = -1;
-                open_fds--;
-            }
-        }
-    }
-    for (int i = 0; i < 2; i++)
-        if (fds[i].fd >= 0)
-            close(fds[i].fd);
-    int ws;
-    while (waitpid(pid, &ws, 0) < 0) {
-        if (errno != EINTR) {
-            ws = -1;
-            break;
-        }
-    }
-    if (ws != -1 && WIFEXITED(ws))
-        r->status = WEXITSTATUS(ws);
-    else if (ws != -1 && WIFSIGNALED(ws))
-        r->status = 128 + WTERMSIG(ws);
-done:
-    r->out = out.p;
-    r->out_len = out.n;
-    r->err = err.p;
-    r->err_len = err.n;
-}
-
-/* Runs the binary with the NULL-terminated lists a and then b (b may be NULL). */
-static void run_lists(struct run *r, const char *const *a, const char *const *b)
-{
-    char *argv[MAX_ARGS + 2];
-    size_t n = 0;
-    argv[n++] = (char *)g_bin;
-    for (const char *const *l = a; l && *l && n < MAX_ARGS; l++)
-        argv[n++] = (char *)*l;
-    for (const char *const *l = b; l && *l && n < MAX_ARGS; l++)
-        argv[n++] = (char *)*l;
-    argv[n] = NULL;
-    run_argv(r, argv);
-}
-
-/* Runs the binary with the arguments that follow, up to a NULL. */
-static void flexid(struct run *r, ...)
-{
-    const char *args[MAX_ARGS + 1];
-    size_t n = 0;
-    va_list ap;
-    va_start(ap, r);
-    for (const char *a = va_arg(ap, const char *); a && n < MAX_ARGS; a = va_arg(ap, const char *))
-        args[n++] = a;
-    va_end(ap);
-    args[n] = NULL;
-    run_lists(r, args, NULL);
-}
-
-static void run_free(struct run *r)
-{
-    free(r->cmd);
-    free(r->out);
-    free(r->err);
-    memset(r, 0, sizeof *r);
-}
-
-/* ------------------------------------------------------------------------------------------
- * Checks that report and count instead of aborting, so that one test shows every problem.
- * ---------------------------------------------------------------------------------------- */
-
-static void show_run(struct run *r)
-{
-    if (!r || r->shown)
-        return;
-    r->shown = 1;
-    fprintf(stderr, "    command:     %s\n    exit status: %d\n", r->cmd, r->status);
-    fprintf(stderr, "    stderr: %s\n", r->err_len ? "" : "(empty)");
-    if (r->err_len)
-        fprintf(stderr, "%.*s%s", (int)(r->err_len > 3000 ? 3000 : r->err_len), r->err,
-                r->err_len && r->err[r->err_len - 1] == '\n' ? "" : "\n");
-    fprintf(stderr, "    stdout (%zu bytes)%s\n", r->out_len, r->out_len ? ":" : "");
-    if (r->out_len)
-        fprintf(stderr, "%.*s%s", (int)(r->out_len > 2500 ? 2500 : r->out_len), r->out,
-                r->out_len > 2500 ? "\n    [...]\n" : (r->out[r->out_len - 1] == '\n' ? "" : "\n"));
-}
-
-__attribute__((format(printf, 5, 6)))
-static int check_at(const char *file, int line, struct run *r, int ok, const char *fmt, ...)
-{
-    if (ok)
-        return 1;
-    g_failed++;
-    fprintf(stderr, "%s:%d: check failed: ", file, line);
-    va_list ap;
-    va_start(ap, fmt);
-    vfprintf(stderr, fmt, ap);
-    va_end(ap);
-    fprintf(stderr, "\n");
-    show_run(r);
-    return 0;
-}
-
-#define CHECK(r, cond, ...) check_at(__FILE__, __LINE__, (r), (cond) ? 1 : 0, __VA_ARGS__)
-
-static void end_test(void)
-{
-    int n = g_failed;
-    g_failed = 0;
-    if (n)
-        fail_msg("%d check(s) failed, details above", n);
-}
-
-/* A token nan, inf or infinity (any case, any sign) anywhere in the text. */
-static int has_nonfinite_token(const char *s)
-{
-    while (*s) {
-        const char *t = s;
-        while (*s && (strchr("+-._", *s) || (*s >= '0' && *s <= '9') || (*s >= 'a' && *s <= 'z') ||
-                      (*s >= 'A' && *s <= 'Z')))
-            s++;
-        if (s == t) {
-            s++;
-            continue;
-        }
-        while (t < s && (*t == '+' || *t == '-'))
-            t++;
-        size_t len = (size_t)(s - t);
-        char word[16];
-        if (len == 0 || len >= sizeof word)
-            continue;
-        for (size_t i = 0; i < len; i++)
-            word[i] = (char)((t[i] >= 'A' && t[i] <= 'Z') ? t[i] - 'A' + 'a' : t[i]);
-        word[len] = '\0';
-        if (!strcmp(word, "nan") || !strcmp(word, "inf") || !strcmp(word, "infinity"))
-            return 1;
-    }
-    return 0;
-}
 
 /* A good run: exit 0, something on stdout, no NaN or inf in it (test 10 rides on this). */
 static int expect_ok(struct run *r, const char *what)
@@ -350,14 +66,6 @@ static int expect_ok(struct run *r, const char *what)
     ok &= CHECK(r, r->out_len > 0, "%s: nothing on stdout", what);
     ok &= CHECK(r, !has_nonfinite_token(r->out), "%s: NaN or inf on stdout", what);
     return ok;
-}
-
-static int only_blank(const char *s)
-{
-    for (; *s; s++)
-        if (*s != ' ' && *s != '\t' && *s != '\n' && *s != '\r')
-            return 0;
-    return 1;
 }
 
 /* Stdout of a failed run: empty, or a lone CSV header line. */
@@ -396,89 +104,12 @@ static void expect_bad(struct run *r, const char *what, const char *must)
 }
 
 /* ------------------------------------------------------------------------------------------
- * Temporary files.
- * ---------------------------------------------------------------------------------------- */
-
-static void tmp_path(char *path, size_t cap, const char *name)
-{
-    snprintf(path, cap, "%s/%s", g_dir, name);
-}
-
-/* Writes len bytes to g_dir/name and stores the path in path. */
-static void tmp_file(char *path, size_t cap, const char *name, const void *data, size_t len)
-{
-    tmp_path(path, cap, name);
-    FILE *f = fopen(path, "wb");
-    if (!f || fwrite(data, 1, len, f) != len || fclose(f) != 0)
-        fail_msg("cannot write %s: %s", path, strerror(errno));
-}
-
-static void tmp_text(char *path, size_t cap, const char *name, const char *text)
-{
-    tmp_file(path, cap, name, text, strlen(text));
-}
-
-/* The same text with every "\n" turned into "\r\n" (caller frees). */
-static char *to_crlf(const char *text)
-{
-    struct buf b = {0};
-    buf_add(&b, "", 0);
-    for (const char *c = text; *c; c++)
-        buf_add(&b, *c == '\n' ? "\r\n" : c, *c == '\n' ? 2 : 1);
-    return b.p;
-}
-
-static int group_setup(void **state)
-{
-    (void)state;
-    const char *env = getenv("FLEXID");
-    if (env && *env)
-        g_bin = env;
-    strcpy(g_dir, "/tmp/flexid-cli-XXXXXX");
-    if (!mkdtemp(g_dir)) {
-        fprintf(stderr, "mkdtemp: %s\n", strerror(errno));
-        return -1;
-    }
-    if (strchr(g_bin, '/') && access(g_bin, X_OK) != 0)
-        fprintf(stderr, "warning: %s is not an executable (cwd must be the repository root; "
-                        "set FLEXID to override)\n", g_bin);
-    return 0;
-}
-
-static int group_teardown(void **state)
-{
-    (void)state;
-    DIR *d = opendir(g_dir);
-    if (d) {
-        struct dirent *e;
-        char path[512];
-        while ((e = readdir(d)) != NULL) {
-            if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, ".."))
-                continue;
-            snprintf(path, sizeof path, "%s/%s", g_dir, e->d_name);
-            unlink(path);
-        }
-        closedir(d);
-    }
-    rmdir(g_dir);
-    return 0;
-}
-
-/* ------------------------------------------------------------------------------------------
  * CSV output and the mode rows of freq and sweep.
  * ---------------------------------------------------------------------------------------- */
 
-struct csv_row {
-    size_t n;
-    char **f;
-};
-
-struct csv {
-    size_t n;              /* non-blank lines; row 0 is the header */
-    struct csv_row *rows;
-};
-
-static void csv_parse(struct csv *c, const char *text)
+/* The rows of stdout split at every comma, trailing blanks and CR dropped, blank lines skipped:
+ * a plain CSV (no quotes, no comment lines) is what these commands must print. */
+static void csv_parse_plain(struct csv *c, const char *text)
 {
     c->n = 0;
     c->rows = NULL;
@@ -514,29 +145,6 @@ static void csv_parse(struct csv *c, const char *text)
     }
 }
 
-static void csv_free(struct csv *c)
-{
-    for (size_t i = 0; i < c->n; i++) {
-        for (size_t k = 0; k < c->rows[i].n; k++)
-            free(c->rows[i].f[k]);
-        free(c->rows[i].f);
-    }
-    free(c->rows);
-    c->rows = NULL;
-    c->n = 0;
-}
-
-/* Index of a header column, or -1. */
-static long csv_col(const struct csv *c, const char *name)
-{
-    if (c->n == 0)
-        return -1;
-    for (size_t k = 0; k < c->rows[0].n; k++)
-        if (!strcmp(c->rows[0].f[k], name))
-            return (long)k;
-    return -1;
-}
-
 /* The header starts with these columns (more may follow, interface.md allows columns at the end). */
 static int header_starts(const struct csv *c, const char *const *cols)
 {
@@ -546,41 +154,6 @@ static int header_starts(const struct csv *c, const char *const *cols)
     for (; cols[k]; k++)
         if (k >= c->rows[0].n || strcmp(c->rows[0].f[k], cols[k]))
             return 0;
-    return 1;
-}
-
-/* A whole field that is a finite number (spaces around allowed). */
-static int parse_num(const char *s, double *v)
-{
-    while (*s == ' ')
-        s++;
-    if (!*s)
-        return 0;
-    char *end;
-    errno = 0;
-    double x = strtod(s, &end);
-    while (*end == ' ')
-        end++;
-    if (*end || errno == ERANGE || x != x || x - x != 0)
-        return 0;
-    *v = x;
-    return 1;
-}
-
-static int parse_int(const char *s, long *v)
-{
-    while (*s == ' ')
-        s++;
-    if (!*s)
-        return 0;
-    char *end;
-    errno = 0;
-    long x = strtol(s, &end, 10);
-    while (*end == ' ')
-        end++;
-    if (*end || errno)
-        return 0;
-    *v = x;
     return 1;
 }
 
@@ -611,7 +184,7 @@ enum { STD_HEADER = 1, WANT_TRACK = 2 };
 static int parse_modes(struct run *r, struct modes *ms, unsigned flags)
 {
     struct csv c;
-    csv_parse(&c, r->out);
+    csv_parse_plain(&c, r->out);
     ms->n = 0;
     ms->m = NULL;
     int ok = CHECK(r, c.n >= 2, "expected a CSV header and data rows on stdout");
@@ -650,15 +223,15 @@ static int parse_modes(struct run *r, struct modes *ms, unsigned flags)
         m->has_th = ct[0] >= 0 && ct[1] >= 0 && ct[2] >= 0;
         for (int j = 0; j < 3 && m->has_th; j++)
             m->has_th = parse_num(row->f[ct[j]], &m->th[j]);
-        int row_ok = CHECK(r, parse_int(row->f[cm], &m->mode), "data row %zu: mode \"%s\" is not "
-                           "an integer", i, row->f[cm]);
+        int row_ok = CHECK(r, parse_long(row->f[cm], &m->mode),
+                           "data row %zu: mode \"%s\" is not an integer", i, row->f[cm]);
         row_ok &= CHECK(r, (!strcmp(row->f[cf], "t") || !strcmp(row->f[cf], "r")),
                         "data row %zu: family \"%s\" is neither t nor r", i, row->f[cf]);
         m->family = row->f[cf][0];
         row_ok &= CHECK(r, parse_num(row->f[cq], &m->freq),
                         "data row %zu: freq \"%s\" is not a finite number", i, row->f[cq]);
         if (flags & WANT_TRACK)
-            row_ok &= CHECK(r, parse_int(row->f[ck], &m->track),
+            row_ok &= CHECK(r, parse_long(row->f[ck], &m->track),
                             "data row %zu: track \"%s\" is not an integer", i, row->f[ck]);
         if (row_ok)
             ms->n++;
@@ -1347,7 +920,7 @@ struct body_pose {
 static size_t parse_kin(struct run *r, const char *what, struct body_pose *b, size_t cap)
 {
     struct csv c;
-    csv_parse(&c, r->out);
+    csv_parse_plain(&c, r->out);
     size_t n = 0;
     if (CHECK(r, c.n >= 2 && header_starts(&c, KIN_COLS), "%s: header is not "
               "body,x,y,z,xx,xy,xz,yx,yy,yz,zx,zy,zz", what)) {
@@ -1863,5 +1436,5 @@ int main(void)
         cmocka_unit_test(test_bad_configs),
         cmocka_unit_test(test_bad_arm_files),
     };
-    return cmocka_run_group_tests(tests, group_setup, group_teardown);
+    return cmocka_run_group_tests(tests, harness_setup, harness_teardown);
 }

@@ -33,50 +33,18 @@
 
 #include <lapacke.h>
 
+#include "check_harness.h"
 #include "flex.h"
 
 static const double PI = 3.14159265358979323846;
 
-enum { NMAX = FLEX_MAX_COORDS, MAX_SHOWN = 25 };
+enum { NMAX = FLEX_MAX_COORDS };
 
 /* ---------------------------------------------------------------- reporting */
 
-/* What the test is looking at (configuration, input, output...), printed with every failure.
- * Checks count failures and go on, so that one run shows every bad value (up to MAX_SHOWN);
- * finish() fails the test at its end. */
-static char g_ctx[256];
-static int g_failed;
-
-static void set_ctx(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
-static void set_ctx(const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(g_ctx, sizeof g_ctx, fmt, ap);
-    va_end(ap);
-}
-
-static void report(const char *file, int line, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void report(const char *file, int line, const char *fmt, ...)
-{
-    if (++g_failed > MAX_SHOWN)
-        return;
-    char what[512];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(what, sizeof what, fmt, ap);
-    va_end(ap);
-    print_error("%s:%d: [%s] %s\n", file, line, g_ctx, what);
-}
-
-static void finish(void)
-{
-    int n = g_failed;
-    g_failed = 0;
-    if (n > 0)
-        fail_msg("%d check(s) failed%s", n, n > MAX_SHOWN ? " (the first ones shown)" : "");
-}
+/* Checks (check_harness.h) count failures and go on, so that one run shows every bad value;
+ * end_test() fails the test at its end. g_ctx says what the test is looking at (configuration,
+ * input, output...). */
 
 /* |actual - expected| <= tol. */
 static void check_abs_at(const char *file, int line, const char *what, double expected,
@@ -474,7 +442,7 @@ static void test_modal_sum_equals_direct_solve(void **state)
     }
     set_ctx("all configurations");
     CHECK_TRUE(compared > 1000);
-    finish();
+    end_test();
 }
 
 static void test_output_rows(void **state)
@@ -538,7 +506,7 @@ static void test_output_rows(void **state)
         }
         setup_close(&s);
     }
-    finish();
+    end_test();
 }
 
 /* |H(w)| / |H(10 w)| for a coordinate output and a joint input. */
@@ -604,7 +572,7 @@ static void test_low_frequency_slopes(void **state)
         CHECK_TRUE(cabs(h) > 1e-6);
         setup_close(&s);
     }
-    finish();
+    end_test();
 }
 
 static void test_undamped_poles(void **state)
@@ -673,7 +641,7 @@ static void test_undamped_poles(void **state)
         CHECK_TRUE(tested == nt);
         setup_close(&s);
     }
-    finish();
+    end_test();
 }
 
 static void test_reciprocity(void **state)
@@ -719,7 +687,7 @@ static void test_reciprocity(void **state)
             }
         setup_close(&s);
     }
-    finish();
+    end_test();
 }
 
 static void test_body_directions(void **state)
@@ -779,7 +747,7 @@ static void test_body_directions(void **state)
             }
             setup_close(&s);
         }
-    finish();
+    end_test();
 }
 
 static void test_bad_indices(void **state)
@@ -798,7 +766,7 @@ static void test_bad_indices(void **state)
     CHECK_STATUS(FLEX_EINVAL, flex_body_directions(s.ws, flex_arm_nbodies(s.arm), t, r),
                  flex_ws_errmsg(s.ws));
     setup_close(&s);
-    finish();
+    end_test();
 }
 
 /* The header asks for w > 0; at w = 0 a joint angle's receptance is infinite (rigid mode), so a
@@ -825,7 +793,7 @@ static void test_bad_frequencies(void **state)
     REQUIRE_OK(flex_eval(s.ws, s.theta, 0), flex_ws_errmsg(s.ws));
     CHECK_FAILS(flex_frf(s.ws, c, b, 0.01, 2, w_ok, re, im));
     setup_close(&s);
-    finish();
+    end_test();
 }
 
 int main(void)

@@ -41,6 +41,7 @@
 
 #include <lapacke.h>
 
+#include "check_harness.h"
 #include "flex.h"
 
 static const double PI = 3.14159265358979323846;
@@ -49,17 +50,8 @@ enum { NMAX = FLEX_MAX_COORDS };
 
 /* ---------------------------------------------------------------- reporting */
 
-/* What the test is looking at (configuration, mode...), printed with every failure. */
-static char g_ctx[256];
-
-static void set_ctx(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
-static void set_ctx(const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(g_ctx, sizeof g_ctx, fmt, ap);
-    va_end(ap);
-}
+/* These checks stop the test at the first failure, with g_ctx (check_harness.h): what the test
+ * is looking at (configuration, mode...). */
 
 /* |actual - expected| <= tol * |expected| (an expected 0 must then be met exactly). */
 static void check_rel_at(const char *file, int line, const char *what, double expected,
