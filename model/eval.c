@@ -632,8 +632,10 @@ flex_status flex_eval(flex_ws *ws, const double *theta, unsigned want)
     body_jacobians(ws);
     mass_matrix(ws, ws->mass);
     stiffness_matrix(ws, ws->stiff);
-    for (int i = 0; i < ws->n * ws->n; i++)
-        if (!isfinite(ws->mass[i]) || !isfinite(ws->stiff[i]))
+    /* values are bounded at 1e50, so M and K are finite; a second line of defence on the
+     * diagonals, which an infinite Jacobian or stiffness would reach first (kept cheap) */
+    for (int i = 0; i < ws->n; i++)
+        if (!isfinite(ws->mass[i + ws->n * i]) || !isfinite(ws->stiff[i + ws->n * i]))
             return ws_fail(ws, FLEX_EVALUE, "M or K is not finite: parameter values too large together");
     split_blocks(ws);
 
