@@ -513,11 +513,19 @@ static flex_status reduce_block(flex_ws *ws, int k, double mtol, unsigned want, 
     memcpy(ord, perm, (size_t)nu * sizeof *ord);
     /* from here ord = [A (r) | B | Z], and mu holds L11 (r x r) and L21 below it */
 
+    /* the class of the kept coordinates decides the family unless they mix */
+    int cls = 0;
+    for (int i = 0; i < r; i++) cls |= coord_class(ws, ord[i]);
+    int need_vectors = (want & FLEX_WANT_SHAPES) || cls == CLASS_MIXED;
+
     /* Q = [I -X 0; 0 I 0; 0 0 I] with X = L11^-T L21^T: q = Q [a; c] makes M block-diagonal
-     * with c carrying no inertia (the paper's substitutions, eqs 20 and 23, in general). */
+     * with c carrying no inertia (the paper's substitutions, eqs 20 and 23, in general). Q itself
+     * is needed only for the map to full coordinates, i.e. when shapes are */
     double *q = ws->q;
-    memset(q, 0, (size_t)nbk * (size_t)nbk * sizeof *q);
-    for (int i = 0; i < nbk; i++) q[i + nbk * i] = 1;
+    if (need_vectors) {
+        memset(q, 0, (size_t)nbk * (size_t)nbk * sizeof *q);
+        for (int i = 0; i < nbk; i++) q[i + nbk * i] = 1;
+    }
     double *x = ws->tmp;   /* X stays here until Kt is formed */
     if (nbb > 0) {
         for (int j = 0; j < nbb; j++)
@@ -525,7 +533,7 @@ static flex_status reduce_block(flex_ws *ws, int k, double mtol, unsigned want, 
         flex_status st = lapack_check(ws, LAPACKE_dtrtrs_work(LAPACK_COL_MAJOR, 'L', 'T', 'N', r, nbb,
                                                               mu, nu, x, r), "dtrtrs");
         if (st) return st;
-        for (int j = 0; j < nbb; j++)
+        for (int j = 0; need_vectors && j < nbb; j++)
             for (int i = 0; i < r; i++) q[i + nbk * (r + j)] = -x[i + r * j];
     }
     /* Kt = Q^T K_loc Q, using Q's shape: only the B columns and rows change */
@@ -564,10 +572,6 @@ static flex_status reduce_block(flex_ws *ws, int k, double mtol, unsigned want, 
                 kc[i + r * j] -= s;
             }
     }
-    /* the class of the kept coordinates decides the family unless they mix */
-    int cls = 0;
-    for (int i = 0; i < r; i++) cls |= coord_class(ws, ord[i]);
-    int need_vectors = (want & FLEX_WANT_SHAPES) || cls == CLASS_MIXED;
     if (need_vectors)
         for (int j = 0; j < r; j++)
             for (int i = 0; i < nbk; i++) {
