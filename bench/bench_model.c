@@ -2,6 +2,7 @@
  * eigenproblem) of the reference arm over 20,000 pseudo-random configurations; a 1000-point
  * Bode curve; a 100 x 100 workspace map. */
 #include "flex.h"
+#include "model_helpers.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -84,7 +85,7 @@ int main(void)
                 double cell[3] = { 0, 3.141592653589793 * i / 99, -3.141592653589793 + 6.283185307179586 * j / 99 };
                 if (flex_eval(ws, cell, 0)) return 1;
                 for (int m = 0; m < flex_nmodes(ws); m++)
-                    if (flex_freq(ws, m) > 0) { sink += flex_freq(ws, m); break; }
+                    if (mode_freq(ws, m) > 0) { sink += mode_freq(ws, m); break; }
             }
         t[rep] = now_ns() - t0 + 0 * sink;
     }

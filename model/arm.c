@@ -1,6 +1,6 @@
 /* arm.c: the arm description (docs/arm-format.md): reading it, its named parameters and the
  * physical checks on every value, so that a fit or --set cannot build a non-physical arm. */
-#include "arm_impl.h"
+#include "model_impl.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -14,6 +14,17 @@ extern const char flex_reference_arm[];   /* arms/reference.arm, generated into 
 
 const char *flex_reference_text(void) { return flex_reference_arm; }
 
+const char *flex_version(void) { return FLEX_VERSION; }
+
+flex_status flex_fail(char *buf, flex_status st, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, FLEX_ERRLEN, fmt, ap);
+    va_end(ap);
+    return st;
+}
+
 const char *flex_strerror(flex_status st)
 {
     switch (st) {
@@ -26,6 +37,7 @@ const char *flex_strerror(flex_status st)
     case FLEX_ELAPACK: return "LAPACK failure";
     case FLEX_ELOCK: return "no such joint to lock";
     case FLEX_ELIMIT: return "arm too large";
+    case FLEX_ESTATE: return "no such result: evaluate first (with shapes)";
     }
     return "unknown status";
 }
@@ -97,27 +109,18 @@ void flex_arm_free(flex_arm *arm) { free(arm); }
 
 flex_arm *flex_arm_copy(const flex_arm *arm)
 {
+    if (!arm) return NULL;
     flex_arm *c = malloc(sizeof *c);
     if (c) memcpy(c, arm, sizeof *c);   /* the arm is one flat block */
     return c;
 }
 
-const char *flex_arm_errmsg(const flex_arm *arm) { return arm ? arm->errmsg : "no arm"; }
+const char *flex_arm_errmsg(const flex_arm *arm) { return arm ? arm->errmsg : ""; }
+const char *flex_arm_source(const flex_arm *arm) { return arm ? arm->source : ""; }
 
-static flex_status fail(flex_arm *arm, flex_status st, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(arm->errmsg, sizeof arm->errmsg, fmt, ap);
-    va_end(ap);
-    return st;
-}
+#define fail(arm, ...) flex_fail((arm)->errmsg, __VA_ARGS__)
 
 /* ---------------------------------------------------------------- physical checks */
-
-/* Values beyond 1e50 in magnitude are refused: nothing physical in any unit system is that
- * large, and the assembly (products of up to four of them) must stay finite. */
-#define FLEX_VALUE_MAX 1e50
 
 static int check_value(constraint c, double v)
 {
@@ -128,11 +131,11 @@ static int check_value(constraint c, double v)
 }
 
 /* An inertia tensor must be positive semi-definite (all principal minors >= 0). */
-static int inertia_psd(const flex_arm *arm, const flex_elem *e)
+static int inertia_psd(const double *pv, const flex_elem *e)
 {
-    double xx = flex_value_of(arm, e->field[BF_IXX]), yy = flex_value_of(arm, e->field[BF_IYY]);
-    double zz = flex_value_of(arm, e->field[BF_IZZ]), xy = flex_value_of(arm, e->field[BF_IXY]);
-    double xz = flex_value_of(arm, e->field[BF_IXZ]), yz = flex_value_of(arm, e->field[BF_IYZ]);
+    double xx = flex_value_of(pv, e->field[BF_IXX]), yy = flex_value_of(pv, e->field[BF_IYY]);
+    double zz = flex_value_of(pv, e->field[BF_IZZ]), xy = flex_value_of(pv, e->field[BF_IXY]);
+    double xz = flex_value_of(pv, e->field[BF_IXZ]), yz = flex_value_of(pv, e->field[BF_IYZ]);
     double tol = 1e-12 * (xx + yy + zz) * (xx + yy + zz);
     double det = xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
     return xx * yy - xy * xy >= -tol && xx * zz - xz * xz >= -tol
@@ -140,37 +143,38 @@ static int inertia_psd(const flex_arm *arm, const flex_elem *e)
 }
 
 /* Check every field of element e; on failure a message names the line and the field. */
-static flex_status check_elem(flex_arm *arm, const flex_elem *e, const char *source)
+static flex_status check_elem(const flex_arm *arm, const double *pv, const flex_elem *e, char *msg)
 {
     const stmt_spec *s = spec_of(e->kind);
     for (const key_spec *k = s->keys; k->key; k++) {
         if (e->kind == EL_JOINT && k->slot == JF_GEAR && !e->geared) continue;
-        double v = flex_value_of(arm, e->field[k->slot]);
+        double v = flex_value_of(pv, e->field[k->slot]);
         if (!check_value(k->check, v)) {
             const flex_value *fv = &e->field[k->slot];
             char via[FLEX_NAMELEN + 16] = "";
             if (fv->param >= 0) snprintf(via, sizeof via, " (parameter %s)", arm->param_name[fv->param]);
-            return fail(arm, FLEX_EVALUE, "%s:%d: %s %s=%g%s must be %s", source, e->line,
-                        k->what, k->key, v, via,
-                        k->check == C_POS ? "> 0 and <= 1e50" : k->check == C_NONNEG ? ">= 0 and <= 1e50"
-                                                                      : "finite, at most 1e50 in magnitude");
+            return flex_fail(msg, FLEX_EVALUE, "%s:%d: %s %s=%g%s must be %s", arm->source, e->line,
+                             k->what, k->key, v, via,
+                             k->check == C_POS ? "> 0 and <= 1e50" : k->check == C_NONNEG ? ">= 0 and <= 1e50"
+                                                                           : "finite, at most 1e50 in magnitude");
         }
     }
-    if (e->kind == EL_BODY && !inertia_psd(arm, e))
-        return fail(arm, FLEX_EVALUE, "%s:%d: inertia tensor is not positive semi-definite",
-                    source, e->line);
+    if (e->kind == EL_BODY && !inertia_psd(pv, e))
+        return flex_fail(msg, FLEX_EVALUE, "%s:%d: inertia tensor is not positive semi-definite",
+                         arm->source, e->line);
     return FLEX_OK;
 }
 
-static flex_status check_all(flex_arm *arm, const char *source)
+flex_status flex_arm_check(const flex_arm *arm, const double *pv, char *msg)
 {
-    double om = flex_value_of(arm, arm->omega), g = flex_value_of(arm, arm->gravity);
+    double om = flex_value_of(pv, arm->omega), g = flex_value_of(pv, arm->gravity);
     if (!check_value(C_POS, om))
-        return fail(arm, FLEX_EVALUE, "%s:%d: omega=%g must be > 0 and <= 1e50", source, arm->omega_line, om);
+        return flex_fail(msg, FLEX_EVALUE, "%s:%d: omega=%g must be > 0 and <= 1e50", arm->source, arm->omega_line, om);
     if (!check_value(C_ANY, g))
-        return fail(arm, FLEX_EVALUE, "%s:%d: gravity=%g must be finite, at most 1e50", source, arm->gravity_line, g);
+        return flex_fail(msg, FLEX_EVALUE, "%s:%d: gravity=%g must be finite, at most 1e50", arm->source,
+                         arm->gravity_line, g);
     for (int i = 0; i < arm->nelems; i++) {
-        flex_status st = check_elem(arm, &arm->elem[i], source);
+        flex_status st = check_elem(arm, pv, &arm->elem[i], msg);
         if (st) return st;
     }
     return FLEX_OK;
@@ -178,38 +182,56 @@ static flex_status check_all(flex_arm *arm, const char *source)
 
 /* ---------------------------------------------------------------- parameters */
 
-int flex_arm_nparams(const flex_arm *arm) { return arm->nparams; }
+int flex_arm_nparams(const flex_arm *arm) { return arm ? arm->nparams : 0; }
 
 const char *flex_arm_param_name(const flex_arm *arm, int i)
 {
-    return i >= 0 && i < arm->nparams ? arm->param_name[i] : NULL;
+    return arm && i >= 0 && i < arm->nparams ? arm->param_name[i] : NULL;
 }
 
 int flex_arm_param_index(const flex_arm *arm, const char *name)
 {
-    for (int i = 0; i < arm->nparams; i++)
+    for (int i = 0; arm && name && i < arm->nparams; i++)
         if (strcmp(arm->param_name[i], name) == 0) return i;
     return -1;
 }
 
-double flex_arm_param_value(const flex_arm *arm, int i)
+flex_status flex_arm_param_value(const flex_arm *arm, int i, double *value)
 {
-    return i >= 0 && i < arm->nparams ? arm->param_value[i] : NAN;
+    if (!arm || !value) return FLEX_EINVAL;
+    if (i < 0 || i >= arm->nparams) return FLEX_EINVAL;
+    *value = arm->param_value[i];
+    return FLEX_OK;
+}
+
+flex_status flex_arm_set_values(flex_arm *arm, int n, const int *index, const double *value)
+{
+    if (!arm) return FLEX_EINVAL;
+    arm->errmsg[0] = '\0';
+    if (n < 0 || (n > 0 && (!index || !value))) return fail(arm, FLEX_EINVAL, "no parameter values given");
+    double pv[FLEX_MAX_PARAMS];
+    memcpy(pv, arm->param_value, sizeof pv);
+    for (int k = 0; k < n; k++) {
+        int i = index[k];
+        if (i < 0 || i >= arm->nparams) return fail(arm, FLEX_EINVAL, "parameter index %d out of range", i);
+        if (!isfinite(value[k]))
+            return fail(arm, FLEX_EVALUE, "%s=%g: not a finite number", arm->param_name[i], value[k]);
+        pv[i] = value[k];
+    }
+    /* checked as a whole: values that only together make a physical arm are accepted */
+    flex_status st = flex_arm_check(arm, pv, arm->errmsg);
+    if (!st) memcpy(arm->param_value, pv, sizeof pv);
+    return st;
 }
 
 flex_status flex_arm_set_index(flex_arm *arm, int i, double value)
 {
-    if (i < 0 || i >= arm->nparams) return fail(arm, FLEX_EINVAL, "parameter index %d out of range", i);
-    double old = arm->param_value[i];
-    arm->param_value[i] = value;
-    flex_status st = isfinite(value) ? check_all(arm, arm->source)
-                                     : fail(arm, FLEX_EVALUE, "%s=%g: not a finite number", arm->param_name[i], value);
-    if (st) arm->param_value[i] = old;   /* the arm stays physical */
-    return st;
+    return flex_arm_set_values(arm, 1, &i, &value);
 }
 
 flex_status flex_arm_set(flex_arm *arm, const char *name, double value)
 {
+    if (!arm || !name) return FLEX_EINVAL;
     int i = flex_arm_param_index(arm, name);
     if (i < 0) {
         char known[FLEX_ERRLEN / 2] = "";
@@ -224,6 +246,7 @@ flex_status flex_arm_set(flex_arm *arm, const char *name, double value)
 
 flex_status flex_arm_get(const flex_arm *arm, const char *name, double *value)
 {
+    if (!arm || !name || !value) return FLEX_EINVAL;
     int i = flex_arm_param_index(arm, name);
     if (i < 0) return FLEX_EPARAM;
     *value = arm->param_value[i];
@@ -232,45 +255,48 @@ flex_status flex_arm_get(const flex_arm *arm, const char *name, double *value)
 
 /* ---------------------------------------------------------------- structure */
 
-int flex_arm_njoints(const flex_arm *arm) { return arm->njoints; }
-int flex_arm_ncoords(const flex_arm *arm) { return arm->ncoords; }
-int flex_arm_nbodies(const flex_arm *arm) { return arm->nbodies; }
-double flex_arm_omega(const flex_arm *arm) { return flex_value_of(arm, arm->omega); }
+int flex_arm_njoints(const flex_arm *arm) { return arm ? arm->njoints : 0; }
+int flex_arm_ncoords(const flex_arm *arm) { return arm ? arm->ncoords : 0; }
+int flex_arm_nbodies(const flex_arm *arm) { return arm ? arm->nbodies : 0; }
+double flex_arm_omega(const flex_arm *arm) { return arm ? flex_value_of(arm->param_value, arm->omega) : 0; }
+int flex_arm_omega_param(const flex_arm *arm) { return arm ? arm->omega.param : -1; }
 
 const char *flex_arm_coord_name(const flex_arm *arm, int i)
 {
-    return i >= 0 && i < arm->ncoords ? arm->coord[i].name : NULL;
+    return arm && i >= 0 && i < arm->ncoords ? arm->coord[i].name : NULL;
 }
 
 int flex_arm_coord_index(const flex_arm *arm, const char *name)
 {
-    for (int i = 0; i < arm->ncoords; i++)
+    for (int i = 0; arm && name && i < arm->ncoords; i++)
         if (strcmp(arm->coord[i].name, name) == 0) return i;
     return -1;
 }
 
-int flex_arm_coord_joint(const flex_arm *arm, int coord)
+flex_status flex_arm_coord_joint(const flex_arm *arm, int coord, int *joint)
 {
-    if (coord < 0 || coord >= arm->ncoords) return 0;
+    if (!arm || !joint) return FLEX_EINVAL;
+    if (coord < 0 || coord >= arm->ncoords) return FLEX_EINVAL;
     const flex_coord *c = &arm->coord[coord];
-    return c->kind == CO_JOINT || c->kind == CO_ROTOR ? arm->elem[c->elem].index + 1 : 0;
+    *joint = c->kind == CO_JOINT || c->kind == CO_ROTOR ? arm->elem[c->elem].index + 1 : 0;
+    return FLEX_OK;
 }
 
 const char *flex_arm_body_name(const flex_arm *arm, int b)
 {
-    return b >= 0 && b < arm->nbodies ? arm->body_name[b] : NULL;
+    return arm && b >= 0 && b < arm->nbodies ? arm->body_name[b] : NULL;
 }
 
 int flex_arm_body_index(const flex_arm *arm, const char *name)
 {
-    for (int b = 0; b < arm->nbodies; b++)
+    for (int b = 0; arm && name && b < arm->nbodies; b++)
         if (strcmp(arm->body_name[b], name) == 0) return b;
     return -1;
 }
 
 int flex_arm_joint_input(const flex_arm *arm, int joint)
 {
-    if (joint < 1 || joint > arm->njoints) return -1;
+    if (!arm || joint < 1 || joint > arm->njoints) return -1;
     const flex_elem *e = &arm->elem[arm->joint_elem[joint - 1]];
     return e->coord + (e->geared ? 1 : 0);
 }
@@ -445,15 +471,18 @@ static flex_status parse_element(flex_arm *arm, const stmt_spec *s, char **words
 
 static flex_status parse_line(flex_arm *arm, char *text, const char *source, int line)
 {
-    char where[FLEX_ERRLEN / 2];
+    char where[sizeof arm->source + 16];
     snprintf(where, sizeof where, "%s:%d", source, line);
     char *hash = strchr(text, '#');
     if (hash) *hash = '\0';
     char *words[MAX_WORDS];
     int nw = 0;
-    for (char *tok = strtok(text, " \t\r\f\v"); tok; tok = strtok(NULL, " \t\r\f\v")) {
+    for (char *p = text; *p;) {   /* words in place (not strtok: reading stays thread-safe) */
+        while (*p && strchr(" \t\r\f\v", *p)) *p++ = '\0';
+        if (!*p) break;
         if (nw == MAX_WORDS) return fail(arm, FLEX_ESYNTAX, "%s: too many words", where);
-        words[nw++] = tok;
+        words[nw++] = p;
+        while (*p && !strchr(" \t\r\f\v", *p)) p++;
     }
     if (nw == 0) return FLEX_OK;
     for (const char *p = words[0]; *p; p++)
@@ -492,7 +521,9 @@ static flex_status parse_line(flex_arm *arm, char *text, const char *source, int
 flex_status flex_arm_read(flex_arm *arm, const char *text, size_t len, const char *source)
 {
     if (!arm || !text || !source) return FLEX_EINVAL;
+    arm->errmsg[0] = '\0';
     if (arm->nelems || arm->nparams) return fail(arm, FLEX_EINVAL, "arm is not empty");
+    snprintf(arm->source, sizeof arm->source, "%s", source);
     enum { MAX_LINE = 4096 };
     char buf[MAX_LINE];
     flex_status st = FLEX_OK;
@@ -515,8 +546,12 @@ flex_status flex_arm_read(flex_arm *arm, const char *text, size_t len, const cha
     }
     if (!st && arm->njoints == 0) st = fail(arm, FLEX_ESYNTAX, "%s: the arm has no joint", source);
     if (!st && arm->nbodies == 0) st = fail(arm, FLEX_ESYNTAX, "%s: the arm has no body", source);
-    if (!st) st = check_all(arm, source);
-    if (!st) snprintf(arm->source, sizeof arm->source, "%s", source);
+    if (!st) st = flex_arm_check(arm, arm->param_value, arm->errmsg);
+    for (int b = 0; !st && b < arm->nbodies; b++) {   /* the coordinates that move body b */
+        int nc = 0;
+        while (nc < arm->ncoords && arm->coord[nc].elem < arm->body_elem[b]) nc++;
+        arm->body_ncoords[b] = nc;
+    }
     if (st) {
         char keep[FLEX_ERRLEN];
         memcpy(keep, arm->errmsg, sizeof keep);

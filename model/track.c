@@ -37,7 +37,13 @@ void flex_tracker_free(flex_tracker *t)
     free(t);
 }
 
-void flex_tracker_reset(flex_tracker *t) { t->nprev = 0; t->next_id = 0; }
+flex_status flex_tracker_reset(flex_tracker *t)
+{
+    if (!t) return FLEX_EINVAL;
+    t->nprev = 0;
+    t->next_id = 0;
+    return FLEX_OK;
+}
 
 flex_status flex_tracker_copy(flex_tracker *dst, const flex_tracker *src)
 {
@@ -66,9 +72,13 @@ flex_status flex_tracker_step(flex_tracker *t, const flex_ws *ws, int *ids)
 {
     if (!t || !ws || !ids) return FLEX_EINVAL;
     int nm = flex_nmodes(ws), n = t->n;
-    const double *mass = flex_mass_matrix(ws);
-    for (int k = 0; k < nm; k++)
-        if (!flex_mode_shape(ws, k)) return FLEX_EINVAL;   /* needs FLEX_WANT_SHAPES */
+    if (flex_ws_ncoords(ws) != n) return FLEX_EINVAL;
+    const double *mass = flex_mass_matrix(ws), *shape[FLEX_MAX_COORDS];
+    if (!mass) return FLEX_ESTATE;
+    for (int k = 0; k < nm; k++) {
+        flex_status st = flex_mode_shape(ws, k, &shape[k]);   /* needs FLEX_WANT_SHAPES */
+        if (st) return st;
+    }
     if (t->nprev == 0) {
         for (int k = 0; k < nm; k++) ids[k] = ++t->next_id;
     } else {
@@ -77,7 +87,7 @@ flex_status flex_tracker_step(flex_tracker *t, const flex_ws *ws, int *ids)
         for (int i = 0; i < m; i++)
             for (int j = 0; j < m; j++)
                 t->cost[i * m + j] = i < nm && j < t->nprev
-                    ? 1 - flex_mac(n, mass, flex_mode_shape(ws, i), &t->prev_shape[(size_t)n * (size_t)j])
+                    ? 1 - flex_mac(n, mass, shape[i], &t->prev_shape[(size_t)n * (size_t)j])
                     : 1;
         flex_status st = flex_assign(m, m, t->cost, col_of);
         if (st) return st;
@@ -86,7 +96,7 @@ flex_status flex_tracker_step(flex_tracker *t, const flex_ws *ws, int *ids)
     }
     for (int k = 0; k < nm; k++) {
         t->prev_id[k] = ids[k];
-        memcpy(&t->prev_shape[(size_t)n * (size_t)k], flex_mode_shape(ws, k), (size_t)n * sizeof(double));
+        memcpy(&t->prev_shape[(size_t)n * (size_t)k], shape[k], (size_t)n * sizeof(double));
     }
     t->nprev = nm;
     return FLEX_OK;

@@ -1177,7 +1177,8 @@ static const struct bad_data BAD_DATA[] = {
     {"conflicting angles in a config", ROW6("c1,0,56.27,62.30,t,13.6,,2 3"), 6, NULL},
     {"conflicting theta1 in a config", ROW6("c1,5,56.27,62.20,t,13.6,,2 3"), 6, NULL},
     {"conflicting lock in a config", ROW6("c1,0,56.27,62.20,t,13.6,,2"), 6, NULL},
-    {"unknown family x", ROW6("c3,0,77.64,25.95,x,2.96,,2 3"), 6, NULL},
+    /* x is the ignore marker of the interface ("Trustworthy fits"): another letter is refused */
+    {"unknown family q", ROW6("c3,0,77.64,25.95,q,2.96,,2 3"), 6, NULL},
     {"unterminated quote", PRE "c3,\"0,77.64,25.95,t,2.96,,2 3\n", 6, NULL},
     {"lock naming joint 4", ROW6("c3,0,77.64,25.95,t,2.96,,2 4"), 6, NULL},
     {"lock joint 0", ROW6("c3,0,77.64,25.95,t,2.96,,0"), 6, NULL},

@@ -35,6 +35,7 @@
 
 #include "check_harness.h"
 #include "flex.h"
+#include "model_helpers.h"
 
 static const double PI = 3.14159265358979323846;
 
@@ -527,8 +528,8 @@ static double decade_ratio(const struct setup *s, const char *output, int joint,
 static double lowest_flexible(const struct setup *s)
 {
     for (int r = 0; r < s->nm; r++)
-        if (flex_freq(s->ws, r) > 0)
-            return flex_freq(s->ws, r);
+        if (mode_freq(s->ws, r) > 0)
+            return mode_freq(s->ws, r);
     fail_msg("[%s] no flexible mode", g_ctx);
     return 0.0;
 }
@@ -588,11 +589,11 @@ static void test_undamped_poles(void **state)
         unit_vector(s.nc, in1, b);
         int tested = 0, nt = 0;
         for (int r = 0; r < s.nm; r++) {
-            double wr = flex_freq(s.ws, r);
-            if (flex_mode_family(s.ws, r) != FLEX_FAM_T || wr <= 0)
+            double wr = mode_freq(s.ws, r);
+            if (mode_family(s.ws, r) != FLEX_FAM_T || wr <= 0)
                 continue;
             nt++;
-            const double *phi = flex_mode_shape(s.ws, r);
+            const double *phi = mode_shape(s.ws, r);
             if (!phi)
                 fail_msg("[%s] flex_mode_shape NULL after FLEX_WANT_SHAPES", g_ctx);
             double residue = dot(s.nc, c, phi) * dot(s.nc, b, phi);
@@ -733,15 +734,15 @@ static void test_body_directions(void **state)
                 REQUIRE_OK(flex_output_body(s.ws, bi, t, rowt), flex_ws_errmsg(s.ws));
                 REQUIRE_OK(flex_output_body(s.ws, bi, r, rowr), flex_ws_errmsg(s.ws));
                 for (int m = 0; m < s.nm; m++) {
-                    const double *phi = flex_mode_shape(s.ws, m);
+                    const double *phi = mode_shape(s.ws, m);
                     if (!phi)
                         fail_msg("[%s] flex_mode_shape NULL", g_ctx);
-                    double seen = dot(s.nc, flex_mode_family(s.ws, m) == FLEX_FAM_T ? rowr : rowt,
+                    double seen = dot(s.nc, mode_family(s.ws, m) == FLEX_FAM_T ? rowr : rowt,
                                       phi);
                     if (!(fabs(seen) <= 1e-9))
                         report(__FILE__, __LINE__, "mode %d (%c, %.6g): the %s row sees it: %.6g",
-                               m + 1, (char)flex_mode_family(s.ws, m), flex_freq(s.ws, m),
-                               flex_mode_family(s.ws, m) == FLEX_FAM_T ? "radial" : "tangential",
+                               m + 1, (char)mode_family(s.ws, m), mode_freq(s.ws, m),
+                               mode_family(s.ws, m) == FLEX_FAM_T ? "radial" : "tangential",
                                seen);
                 }
             }

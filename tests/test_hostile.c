@@ -8,6 +8,7 @@
 #include <cmocka.h>
 
 #include "flex.h"
+#include "model_helpers.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -69,14 +70,14 @@ static void test_hostile_cases(void **state)
             if (st != FLEX_OK) fail_msg("%s: status %d (%s)", hc->what, st, flex_ws_errmsg(ws));
             int n = flex_nmodes(ws), zeros = 0, neg = 0;
             for (int m = 0; m < n; m++) {
-                double f = flex_freq(ws, m);
+                double f = mode_freq(ws, m);
                 if (!isfinite(f) || !isfinite(flex_eigenvalues(ws)[m]))
                     fail_msg("%s: mode %d frequency %g is not finite", hc->what, m + 1, f);
                 if (m > 0 && flex_eigenvalues(ws)[m] < flex_eigenvalues(ws)[m - 1])
                     fail_msg("%s: eigenvalues not ascending at mode %d", hc->what, m + 1);
                 zeros += f == 0;
                 neg += f < 0;
-                const double *phi = flex_mode_shape(ws, m);
+                const double *phi = mode_shape(ws, m);
                 for (int i = 0; i < flex_arm_ncoords(arm); i++)
                     if (!isfinite(phi[i])) fail_msg("%s: mode %d shape entry %d not finite", hc->what, m + 1, i);
             }
@@ -105,7 +106,7 @@ static void test_stiff_limit_converges(void **state)
         assert_int_equal(flex_eval(ws, th, 0), FLEX_OK);
         assert_int_equal(flex_nmodes(ws), 7);
         for (int m = 3; m < 5; m++) {   /* the two lowest flexible modes stay finite and settle */
-            double f = flex_freq(ws, m);
+            double f = mode_freq(ws, m);
             if (!(f > 0.5)) fail_msg("k = 1e%d: mode %d frequency %g", e, m + 1, f);
             if (e > 6 && fabs(f - prev[m]) > 1e-3 * f)
                 fail_msg("k = 1e%d: mode %d moved from %.9g to %.9g", e, m + 1, prev[m], f);

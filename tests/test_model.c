@@ -43,6 +43,7 @@
 
 #include "check_harness.h"
 #include "flex.h"
+#include "model_helpers.h"
 
 static const double PI = 3.14159265358979323846;
 
@@ -307,21 +308,21 @@ static void check_modes_at(const char *file, int line, const flex_ws *ws, int nr
                      "%.15g", file, line, g_ctx, i, lam[i], i + 1, lam[i + 1]);
     int nt = 0;
     for (int i = 0; i < nrigid; i++) {
-        if (lam[i] != 0.0 || flex_freq(ws, i) != 0.0)
+        if (lam[i] != 0.0 || mode_freq(ws, i) != 0.0)
             fail_msg("%s:%d: [%s] rigid mode %d: expected exactly 0, lambda %.17g freq %.17g",
-                     file, line, g_ctx, i, lam[i], flex_freq(ws, i));
-        if (flex_mode_family(ws, i) == FLEX_FAM_T)
+                     file, line, g_ctx, i, lam[i], mode_freq(ws, i));
+        if (mode_family(ws, i) == FLEX_FAM_T)
             nt++;
     }
     check_int_at(file, line, "tangential rigid modes", nrigid_t, nt);
     for (int i = 0; i < nflex; i++) {
         int mode = nrigid + i;
         char what[64];
-        snprintf(what, sizeof what, "flex_freq(mode %d)", mode);
-        check_rel_at(file, line, what, freq[i], flex_freq(ws, mode), tol);
-        if (family && (int)flex_mode_family(ws, mode) != (int)family[i])
+        snprintf(what, sizeof what, "mode_freq(mode %d)", mode);
+        check_rel_at(file, line, what, freq[i], mode_freq(ws, mode), tol);
+        if (family && (int)mode_family(ws, mode) != (int)family[i])
             fail_msg("%s:%d: [%s] family of mode %d (%.6g): expected %c, actual %c", file, line,
-                     g_ctx, mode, freq[i], family[i], (char)flex_mode_family(ws, mode));
+                     g_ctx, mode, freq[i], family[i], (char)mode_family(ws, mode));
     }
 }
 #define CHECK_MODES(ws, nrigid, nrigid_t, nflex, freq, family, tol) \
@@ -402,7 +403,7 @@ static void test_reference_structure(void **state)
         int idx = flex_arm_param_index(arm, params[i].name);
         CHECK_TRUE(idx >= 0);
         CHECK_TRUE(strcmp(flex_arm_param_name(arm, idx), params[i].name) == 0);
-        CHECK_REL(params[i].value, flex_arm_param_value(arm, idx), 1e-15);
+        CHECK_REL(params[i].value, param_value(arm, idx), 1e-15);
         CHECK_REL(params[i].value, GET_PARAM(arm, params[i].name), 1e-15);
     }
     set_ctx("omega");
@@ -417,7 +418,7 @@ static void test_reference_structure(void **state)
     EVAL(wb, th, 0);
     CHECK_INT(flex_nmodes(wa), flex_nmodes(wb));
     for (int i = 0; i < flex_nmodes(wa); i++)
-        CHECK_REL(flex_freq(wa, i), flex_freq(wb, i), 1e-14);
+        CHECK_REL(mode_freq(wa, i), mode_freq(wb, i), 1e-14);
     flex_ws_free(wa);
     flex_ws_free(wb);
     flex_arm_free(copy);
@@ -501,7 +502,7 @@ static void test_gravity_examples(void **state)
     CHECK_TRUE(lam[0] < 0.0);
     for (int i = 0; i < flex_nmodes(ws); i++) {
         double expect = lam[i] > 0 ? sqrt(lam[i]) : lam[i] < 0 ? -sqrt(-lam[i]) : 0.0;
-        CHECK_REL(expect, flex_freq(ws, i), 1e-14);
+        CHECK_REL(expect, mode_freq(ws, i), 1e-14);
     }
     flex_ws_free(ws);
     flex_arm_free(arm);
@@ -539,8 +540,8 @@ static void test_gravity_pendulum(void **state)
             double lam = cases[c].g * cases[c].mb * cases[c].r * sin(th) /
                          (cases[c].J + cases[c].mb * cases[c].r * cases[c].r);
             CHECK_REL(lam, flex_eigenvalues(ws)[0], 1e-12);
-            CHECK_REL(lam > 0 ? sqrt(lam) : -sqrt(-lam), flex_freq(ws, 0), 1e-12);
-            CHECK_INT('r', flex_mode_family(ws, 0));
+            CHECK_REL(lam > 0 ? sqrt(lam) : -sqrt(-lam), mode_freq(ws, 0), 1e-12);
+            CHECK_INT('r', mode_family(ws, 0));
         }
     }
     flex_ws_free(ws);
@@ -882,11 +883,11 @@ static void test_rigid_limits(void **state)
             CHECK_INT(7, flex_nmodes(ws_s));
             CHECK_INT(3, count_exact_zeros(ws_s));
             for (int i = 3; i < 5; i++) {
-                CHECK_REL(flex_freq(ws_r2, i), flex_freq(ws_s, i), 1e-4);
-                CHECK_INT(flex_mode_family(ws_r2, i), flex_mode_family(ws_s, i));
+                CHECK_REL(mode_freq(ws_r2, i), mode_freq(ws_s, i), 1e-4);
+                CHECK_INT(mode_family(ws_r2, i), mode_family(ws_s, i));
             }
-            hi[fi][0] = flex_freq(ws_s, 5);
-            hi[fi][1] = flex_freq(ws_s, 6);
+            hi[fi][0] = mode_freq(ws_s, 5);
+            hi[fi][1] = mode_freq(ws_s, 6);
         }
         CHECK_REL(10.0, hi[1][0] / hi[0][0], 1e-4);
         CHECK_REL(10.0, hi[1][1] / hi[0][1], 1e-4);
@@ -928,8 +929,8 @@ static void take_modes(const flex_ws *ws, mode_list *ml)
 {
     ml->n = flex_nmodes(ws);
     for (int i = 0; i < ml->n; i++) {
-        ml->freq[i] = flex_freq(ws, i);
-        ml->family[i] = (int)flex_mode_family(ws, i);
+        ml->freq[i] = mode_freq(ws, i);
+        ml->family[i] = (int)mode_family(ws, i);
     }
 }
 
@@ -941,11 +942,11 @@ static void check_same_modes_at(const char *file, int line, const flex_ws *ws,
     check_int_at(file, line, "flex_nmodes", ref->n, flex_nmodes(ws));
     for (int i = 0; i < ref->n; i++) {
         char what[64];
-        snprintf(what, sizeof what, "flex_freq(mode %d)", i);
-        check_rel_at(file, line, what, ref->freq[i], flex_freq(ws, i), tol);
-        if (ref->freq[i] != 0.0 && ref->family[i] != (int)flex_mode_family(ws, i))
+        snprintf(what, sizeof what, "mode_freq(mode %d)", i);
+        check_rel_at(file, line, what, ref->freq[i], mode_freq(ws, i), tol);
+        if (ref->freq[i] != 0.0 && ref->family[i] != (int)mode_family(ws, i))
             fail_msg("%s:%d: [%s] family of mode %d: expected %c, actual %c", file, line, g_ctx,
-                     i, (char)ref->family[i], (char)flex_mode_family(ws, i));
+                     i, (char)ref->family[i], (char)mode_family(ws, i));
     }
 }
 #define CHECK_SAME_MODES(ws, ref, tol) check_same_modes_at(__FILE__, __LINE__, (ws), (ref), (tol))
@@ -1020,10 +1021,10 @@ static void test_stiffness_scaling(void **state)
                     set_ctx("lock=0x%x th=%g,%g,%g stiffness x %g, mode %d", locks[l],
                             configs[c][0], configs[c][1], configs[c][2], scales[s], i);
                     if (ref.freq[i] == 0.0)
-                        CHECK_TRUE(flex_freq(ws, i) == 0.0);
+                        CHECK_TRUE(mode_freq(ws, i) == 0.0);
                     else {
-                        CHECK_ABS(r * ref.freq[i], flex_freq(ws, i), 1e-9 * r * fmax);
-                        CHECK_REL(r * ref.freq[i], flex_freq(ws, i), 1e-7);
+                        CHECK_ABS(r * ref.freq[i], mode_freq(ws, i), 1e-9 * r * fmax);
+                        CHECK_REL(r * ref.freq[i], mode_freq(ws, i), 1e-7);
                     }
                 }
             }
@@ -1326,7 +1327,7 @@ static void check_shapes(const flex_arm *arm, flex_ws *ws, unsigned lock, const 
     memcpy(base_ctx, g_ctx, sizeof g_ctx);
 
     EVAL(ws, theta, 0);
-    CHECK_TRUE(flex_mode_shape(ws, 0) == NULL);
+    CHECK_TRUE(mode_shape(ws, 0) == NULL);
 
     EVAL(ws, theta, FLEX_WANT_SHAPES);
     int r = flex_nmodes(ws);
@@ -1335,7 +1336,7 @@ static void check_shapes(const flex_arm *arm, flex_ws *ws, unsigned lock, const 
     double lmax = max_abs(r, lam);
     double phi[NMAX * NMAX];
     for (int s = 0; s < r; s++) {
-        const double *p = flex_mode_shape(ws, s);
+        const double *p = mode_shape(ws, s);
         CHECK_TRUE(p != NULL);
         memcpy(phi + s * n, p, sizeof(double) * (size_t)n);
     }
@@ -1364,11 +1365,11 @@ static void check_shapes(const flex_arm *arm, flex_ws *ws, unsigned lock, const 
      * which. */
     for (int s = 0; s < r; s++) {
         set_ctx("%s, mode %d (lambda %.6g)", base_ctx, s, lam[s]);
-        double ts = flex_mode_tshare(ws, s);
+        double ts = mode_tshare(ws, s);
         CHECK_TRUE(ts >= 0.0 && ts <= 1.0);
         if (lam[s] != 0.0) {
             CHECK_TRUE(ts < 1e-8 || ts > 1.0 - 1e-8);
-            CHECK_INT(ts > 0.5 ? 't' : 'r', flex_mode_family(ws, s));
+            CHECK_INT(ts > 0.5 ? 't' : 'r', mode_family(ws, s));
         }
     }
     memcpy(g_ctx, base_ctx, sizeof g_ctx);
@@ -1479,9 +1480,9 @@ static void test_four_joint_arm(void **state)
         CHECK_INT(4, count_exact_zeros(ws));
         int nt = 0;
         for (int i = 0; i < 10; i++) {
-            CHECK_TRUE(isfinite(flex_freq(ws, i)));
-            CHECK_TRUE(flex_freq(ws, i) >= 0.0);
-            if (i >= 4 && flex_mode_family(ws, i) == FLEX_FAM_T)
+            CHECK_TRUE(isfinite(mode_freq(ws, i)));
+            CHECK_TRUE(mode_freq(ws, i) >= 0.0);
+            if (i >= 4 && mode_family(ws, i) == FLEX_FAM_T)
                 nt++;
         }
         CHECK_INT(3, nt);
@@ -1823,12 +1824,12 @@ static void test_eigen_sensitivity_fd(void **state)
             double th[3] = { rng_uniform(-3, 3), rng_uniform(0.2, 2.9), rng_uniform(-2.5, 2.5) };
             for (size_t p = 0; p < sizeof names / sizeof names[0]; p++) {
                 int pi = flex_arm_param_index(arm, names[p]);
-                double p0 = flex_arm_param_value(arm, pi), h = 1e-5 * fmax(p0, 1e-2);
+                double p0 = param_value(arm, pi), h = 1e-5 * fmax(p0, 1e-2);
                 double dl[FLEX_MAX_COORDS], lp[FLEX_MAX_COORDS], lm[FLEX_MAX_COORDS];
                 CHECK_STATUS(FLEX_OK, flex_eval(ws, th, FLEX_WANT_SHAPES), flex_ws_errmsg(ws));
                 int nm = flex_nmodes(ws);
-                CHECK_STATUS(FLEX_OK, flex_eigen_sensitivity(ws, arm, pi, dl), flex_ws_errmsg(ws));
-                CHECK_REL(p0, flex_arm_param_value(arm, pi), 0);   /* left as it was */
+                CHECK_STATUS(FLEX_OK, flex_eigen_sensitivity(ws, pi, dl), flex_ws_errmsg(ws));
+                CHECK_REL(p0, param_value(arm, pi), 0);   /* left as it was */
                 if (p0 - h < 0) { h = p0 > 0 ? p0 / 2 : 0; }
                 if (h == 0) continue;   /* jtip = 0: a one-sided limit, not a derivative */
                 CHECK_STATUS(FLEX_OK, flex_arm_set_index(arm, pi, p0 + h), flex_arm_errmsg(arm));

@@ -1,6 +1,7 @@
 /* fuzz_arm.c: the arm description reader, and the evaluation of whatever arm it accepts: no
  * crash, no leak, no NaN frequency. */
 #include "flex.h"
+#include "model_helpers.h"
 #include "fuzz_util.h"
 
 #include <math.h>
@@ -17,7 +18,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             flex_ws_set_locks(ws, c == 2 ? 1u : 0u);
             if (flex_eval(ws, th, c == 1 ? FLEX_WANT_SHAPES : 0) != FLEX_OK) continue;
             for (int m = 0; m < flex_nmodes(ws); m++)
-                if (!isfinite(flex_freq(ws, m))) abort();   /* a finding: never NaN */
+                if (!isfinite(mode_freq(ws, m))) abort();   /* a finding: never NaN */
         }
         flex_ws_free(ws);
     }

@@ -1,0 +1,83 @@
+/* cli.h: what the flexid commands share (docs/cli.md): messages and exit statuses, the option
+ * parser every command runs (common model options, its own options, --help), the arm with its
+ * --set overrides, angles, inputs and units. Exit statuses of the interface: 0 ok, 1 a
+ * computation that failed, 2 bad usage or input. */
+#ifndef CLI_H
+#define CLI_H
+
+#include "fio.h"
+
+#include <getopt.h>
+#include <stdio.h>
+
+enum { EXIT_OK = 0, EXIT_COMPUTE = 1, EXIT_USAGE = 2 };
+
+/* "flexid: ..." on stderr; cli_error returns EXIT_USAGE, cli_fail the status it is given. */
+int cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+int cli_fail(int status, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* ---------------------------------------------------------------- options */
+
+/* Options common to the model commands, and which of them a command takes. */
+enum {
+    CO_ARM = 1 << 0, CO_SET = 1 << 1, CO_AT = 1 << 2, CO_CONFIGS = 1 << 3, CO_LOCK = 1 << 4,
+    CO_UNIT = 1 << 5, CO_FORMAT = 1 << 6
+};
+enum { OPT_ARM = 1000, OPT_SET, OPT_AT, OPT_CONFIGS, OPT_LOCK, OPT_UNIT, OPT_FORMAT, OPT_HELP };
+enum { CLI_MAX_SETS = 64 };
+
+typedef struct {
+    const char *arm_path;              /* --arm, NULL: built-in reference arm */
+    const char *sets[CLI_MAX_SETS];    /* --set NAME=VALUE, in order */
+    int nsets;
+    const char *at;                    /* --at */
+    const char *configs;               /* --configs */
+    const char *lock;                  /* --lock */
+    ident_unit unit;                   /* --unit */
+    int unit_given;
+    int csv;                           /* --format csv */
+} cli_model_opts;
+
+/* A command's options: the common ones it takes (CO_ bits), its own long options (ids from
+ * 2000, NULL-terminated) and the handler for them, which returns 0, or an exit status after a
+ * message; nargs positional arguments, between min_args and max_args. */
+typedef struct {
+    const char *name;
+    const char *usage;
+    unsigned common;
+    const struct option *options;
+    int (*handle)(void *ctx, int id, const char *arg);
+    int min_args, max_args;
+} cli_command;
+
+/* Parse argv for cmd into o (and ctx through the handler). Returns -1 to go on, with the
+ * positional arguments at argv[*first] .. argv[argc - 1]; otherwise the exit status to return
+ * (0 after --help). */
+int cli_parse(int argc, char **argv, const cli_command *cmd, cli_model_opts *o, void *ctx, int *first);
+
+/* ---------------------------------------------------------------- the arm */
+
+/* Load the arm (--arm or the reference) and apply every --set at once, so their order does not
+ * matter; NULL after a message. extra_sets (may be NULL) come first, named by where[] in
+ * messages (a spec's lines). */
+flex_arm *cli_load_arm(const cli_model_opts *o);
+flex_arm *cli_load_arm_with(const cli_model_opts *o, int nextra, const char *const *extra, const char *const *where);
+
+/* ---------------------------------------------------------------- values */
+
+/* Parse "A,B,C" into njoints angles in degrees; 0 ok, -1 with a message in err. */
+int cli_parse_angles(const char *s, int njoints, double *deg, char *err, size_t errlen);
+/* "tauJ" into the joint number J (1..njoints); 0 ok, -1 with a message. */
+int cli_parse_input(const char *s, int njoints, int *joint, char *err, size_t errlen);
+/* An integer option from lo to hi; 0 ok, else EXIT_USAGE after a message naming opt. */
+int cli_parse_long(const char *opt, const char *s, long lo, long hi, long *v);
+/* Multiplier from model frequency units to --unit, and the unit's label ("Hz"). */
+double cli_unit_factor(const cli_model_opts *o, const flex_arm *arm);
+const char *cli_unit_label(const cli_model_opts *o);
+/* Degrees to radians. */
+static inline double cli_rad(double deg) { return deg * FLEX_DEG; }
+
+/* The program's version line ("flexid 0.3.0"). */
+void cli_print_version(FILE *fp);
+
+#endif

@@ -1,0 +1,199 @@
+/* cmd_bode.c: `flexid bode`: the frequency response from a joint torque to coordinates or body
+ * motions (interface.md; model-notes section 7; the paper's figures 5-8), as a table, CSV or a
+ * Bode plot with several outputs overlaid and optionally a measured sweep on top. */
+#include "cli.h"
+#include "commands.h"
+#include "plot.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char bode_usage[] =
+    "usage: flexid bode [--arm FILE] [--set NAME=VALUE]... --at TH1,TH2,TH3 [--lock J[,J...]]\n"
+    "                   --input tau1|tau2|tau3 --output NAME[,NAME...] [--zeta Z]\n"
+    "                   [--from W0] [--to W1] [--points N] [--unit norm|Hz|rad/s]\n"
+    "                   [--format table|csv] [--plot FILE.svg|FILE.png] [--measured SWEEP.csv]\n"
+    "\n"
+    "Receptance from a joint torque to outputs, by modal superposition with modal damping Z\n"
+    "(default 0.01) on a logarithmic grid (default: a tenth of the lowest to twice the highest\n"
+    "flexible frequency, 1000 points; --from/--to in --unit). Outputs: coordinates (th1 th2 th3\n"
+    "vy2 vz2 phx2 phy2 phz2 vy3 vz3 phx3 phy3 phz3 for the reference arm, condensed ones\n"
+    "included) and body motions BODY.t BODY.r BODY.x BODY.y BODY.z (displacement: tangential,\n"
+    "radial, base axes) and BODY.at BODY.ar ... (accelerations), e.g. elbow.at, tip.at.\n"
+    "CSV columns: freq,magnitude_db,phase_deg (and output, when several are given).\n"
+    "--measured overlays a sweep (CSV freq,magnitude[,phase_deg], same unit) on the plot.\n";
+
+enum { OPT_INPUT = 2400, OPT_OUTPUT, OPT_ZETA, OPT_FROM, OPT_TO, OPT_POINTS, OPT_PLOT, OPT_MEASURED };
+enum { MAX_OUTPUTS = 8 };
+
+/* dB of a magnitude; an exact zero (an antiresonance on a grid point) prints as -6000 dB,
+ * the floor of doubles (1e-300), rather than -inf. */
+static double to_db(double m) { return 20 * log10(fmax(m, 1e-300)); }
+
+typedef struct {
+    const char *input, *outputs, *plot, *measured;
+    double zeta, w0, w1;
+    long points;
+} bode_args;
+
+static int bode_option(void *ctx, int id, const char *arg)
+{
+    bode_args *a = ctx;
+    char err[512];
+    switch (id) {
+    case OPT_INPUT: a->input = arg; return 0;
+    case OPT_OUTPUT: a->outputs = arg; return 0;
+    case OPT_ZETA:
+        if (fio_parse_double(arg, &a->zeta) || a->zeta < 0 || a->zeta >= 1) return cli_error("--zeta %s: a damping ratio from 0 to 1", arg);
+        return 0;
+    case OPT_FROM:
+        if (fio_parse_double(arg, &a->w0) || !(a->w0 > 0)) return cli_error("--from %s: a positive frequency", arg);
+        return 0;
+    case OPT_TO:
+        if (fio_parse_double(arg, &a->w1) || !(a->w1 > 0)) return cli_error("--to %s: a positive frequency", arg);
+        return 0;
+    case OPT_POINTS: return cli_parse_long("--points", arg, 2, 1000000, &a->points);
+    case OPT_PLOT:
+        if (plot_check_path(arg, err, sizeof err)) return cli_error("--plot %s", err);
+        a->plot = arg;
+        return 0;
+    case OPT_MEASURED: a->measured = arg; return 0;
+    }
+    return EXIT_USAGE;
+}
+
+int cmd_bode(int argc, char **argv)
+{
+    static const struct option options[] = {
+        { "input", required_argument, NULL, OPT_INPUT }, { "output", required_argument, NULL, OPT_OUTPUT },
+        { "zeta", required_argument, NULL, OPT_ZETA }, { "from", required_argument, NULL, OPT_FROM },
+        { "to", required_argument, NULL, OPT_TO }, { "points", required_argument, NULL, OPT_POINTS },
+        { "plot", required_argument, NULL, OPT_PLOT }, { "measured", required_argument, NULL, OPT_MEASURED },
+        { NULL, 0, NULL, 0 }
+    };
+    static const cli_command cmd = { "bode", bode_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK | CO_UNIT | CO_FORMAT,
+                                     options, bode_option, 0, 0 };
+    cli_model_opts o;
+    bode_args ba = { .zeta = 0.01, .points = 1000 };
+    int first, pr = cli_parse(argc, argv, &cmd, &o, &ba, &first);
+    if (pr >= 0) return pr;
+    const char *input = ba.input, *outputs = ba.outputs, *plot = ba.plot, *measured = ba.measured;
+    double zeta = ba.zeta, w0 = ba.w0, w1 = ba.w1;
+    long points = ba.points;
+    char err[FIO_ERRLEN];
+    if (!o.at) return cli_error("bode: --at TH1,TH2,TH3 is required");
+    if (!input || !outputs) return cli_error("bode: --input tauJ and --output NAME are required");
+    if (w0 > 0 && w1 > 0 && !(w0 < w1)) return cli_error("bode: --from must be below --to");
+    if (measured && !plot) return cli_error("bode: --measured draws a sweep on the plot: give --plot FILE too");
+
+    flex_arm *arm = cli_load_arm(&o);
+    if (!arm) return EXIT_USAGE;
+    int rc = EXIT_USAGE, nj = flex_arm_njoints(arm), nout = 0;
+    double deg[FLEX_MAX_JOINTS], th[FLEX_MAX_JOINTS], *w = NULL, *mag = NULL, *ph = NULL;
+    const char *names[MAX_OUTPUTS];
+    char outbuf[512];
+    unsigned locks = 0;
+    flex_ws *ws = flex_ws_new(arm);
+    ident_sweep *meas = NULL;
+    int jin = 0;
+    if (!ws) { cli_error("out of memory"); goto done; }
+    if (cli_parse_angles(o.at, nj, deg, err, sizeof err)) { cli_error("--at %s", err); goto done; }
+    if (o.lock && fio_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
+    if (cli_parse_input(input, nj, &jin, err, sizeof err)) { cli_error("--input %s", err); goto done; }
+    snprintf(outbuf, sizeof outbuf, "%s", outputs);
+    for (char *t = strtok(outbuf, ","); t; t = strtok(NULL, ",")) {
+        if (nout == MAX_OUTPUTS) { cli_error("--output: at most %d outputs", MAX_OUTPUTS); goto done; }
+        names[nout++] = t;
+    }
+    if (nout == 0) { cli_error("--output: no name given"); goto done; }
+    double unit = cli_unit_factor(&o, arm);
+    if (measured && fio_read_sweep(measured, o.unit, &meas, err)) { cli_error("--measured %s", err); goto done; }
+    for (int j = 0; j < nj; j++) th[j] = cli_rad(deg[j]);
+    if (flex_ws_set_locks(ws, locks) != FLEX_OK) { cli_error("%s", flex_ws_errmsg(ws)); goto done; }
+    if (flex_eval(ws, th, FLEX_WANT_SHAPES) != FLEX_OK) { rc = cli_fail(EXIT_COMPUTE, "%s", flex_ws_errmsg(ws)); goto done; }
+    double d0, d1;
+    ident_default_band(ws, &d0, &d1);
+    w0 = w0 > 0 ? w0 / unit : d0;
+    w1 = w1 > 0 ? w1 / unit : d1;
+    if (!(w0 < w1)) { cli_error("bode: --from must be below --to (default band %g to %g)", d0 * unit, d1 * unit); goto done; }
+    int n = (int)points;
+    w = malloc((size_t)n * sizeof *w);
+    mag = malloc((size_t)n * (size_t)nout * sizeof *mag);
+    ph = malloc((size_t)n * (size_t)nout * sizeof *ph);
+    if (!w || !mag || !ph) { cli_error("out of memory"); goto done; }
+    ident_log_grid(w0, w1, n, w);
+    for (int k = 0; k < nout; k++)
+        if (ident_response(ws, jin, names[k], zeta, n, w, &mag[(size_t)n * (size_t)k], &ph[(size_t)n * (size_t)k], err)) {
+            cli_error("--output %s", err);
+            goto done;
+        }
+    if (plot) {
+        /* magnitude and (unwrapped) phase, one series per output, measured sweep on top */
+        plot_series ms[MAX_OUTPUTS + 1], ps[MAX_OUTPUTS + 1];
+        double *fx = malloc((size_t)n * sizeof *fx), *mdb = malloc((size_t)n * (size_t)nout * sizeof *mdb);
+        double *mx = NULL, *mm = NULL, *mp = NULL;
+        int ok = fx && mdb;
+        for (int i = 0; ok && i < n; i++) fx[i] = w[i] * unit;
+        for (int k = 0; ok && k < nout; k++) {
+            double *p = &ph[(size_t)n * (size_t)k], *md = &mdb[(size_t)n * (size_t)k];
+            for (int i = 0; i < n; i++) {
+                md[i] = to_db(mag[(size_t)n * (size_t)k + (size_t)i]);
+                if (i > 0) while (p[i] - p[i - 1] > 180) p[i] -= 360;
+                if (i > 0) while (p[i] - p[i - 1] < -180) p[i] += 360;
+            }
+            ms[k] = (plot_series){ names[k], n, fx, md, k + 2, PLOT_LINE };
+            ps[k] = (plot_series){ names[k], n, fx, p, k + 2, PLOT_LINE };
+        }
+        int nm = nout, np = nout;
+        if (ok && meas) {
+            mx = malloc((size_t)meas->n * sizeof *mx);
+            mm = malloc((size_t)meas->n * sizeof *mm);
+            mp = meas->phase ? malloc((size_t)meas->n * sizeof *mp) : NULL;
+            ok = mx && mm && (!meas->phase || mp);
+            for (int i = 0; ok && i < meas->n; i++) {
+                mx[i] = meas->freq[i];   /* read in --unit */
+                mm[i] = to_db(meas->mag[i]);
+                if (mp) mp[i] = meas->phase[i];
+            }
+            /* drawn first, under the model's curves */
+            if (ok) {
+                memmove(ms + 1, ms, (size_t)nm++ * sizeof *ms);
+                ms[0] = (plot_series){ "measured", meas->n, mx, mm, PLOT_GREY, PLOT_POINTS };
+            }
+            if (ok && mp) {
+                memmove(ps + 1, ps, (size_t)np++ * sizeof *ps);
+                ps[0] = (plot_series){ "measured", meas->n, mx, mp, PLOT_GREY, PLOT_POINTS };
+            }
+        }
+        char title[256], xl[64];
+        snprintf(title, sizeof title, "Bode: response to %s at th = %s deg, zeta = %g%s", input, o.at, zeta,
+                 locks ? ", joints locked" : "");
+        snprintf(xl, sizeof xl, "frequency [%s]", cli_unit_label(&o));
+        plot_panel panels[2] = {
+            { title, xl, "magnitude [dB]", 1, 0, nm, ms, 0 },
+            { "phase", xl, "phase [deg]", 1, 0, np, ps, 0 },
+        };
+        int prc = ok ? plot_panels(plot, 2, panels, err, sizeof err) : (snprintf(err, sizeof err, "out of memory"), -1);
+        free(fx); free(mdb); free(mx); free(mm); free(mp);
+        if (prc) { cli_error("--plot %s", err); goto done; }
+    }
+    if (o.csv) printf("freq,magnitude_db,phase_deg%s\n", nout > 1 ? ",output" : "");
+    else printf("%14s %14s %12s%s\n", ident_unit_name(o.unit), "magnitude_db", "phase_deg", nout > 1 ? "  output" : "");
+    for (int k = 0; k < nout; k++)
+        for (int i = 0; i < n; i++) {
+            double m = to_db(mag[(size_t)n * (size_t)k + (size_t)i]), p = ph[(size_t)n * (size_t)k + (size_t)i];
+            if (plot) { while (p > 180) p -= 360; while (p <= -180) p += 360; }   /* unwrapped for the plot */
+            if (o.csv) printf("%.10g,%.8g,%.6g%s%s\n", w[i] * unit, m, p, nout > 1 ? "," : "", nout > 1 ? names[k] : "");
+            else printf("%14.6g %14.4f %12.3f%s%s\n", w[i] * unit, m, p, nout > 1 ? "  " : "", nout > 1 ? names[k] : "");
+        }
+    rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
+done:
+    free(w);
+    free(mag);
+    free(ph);
+    ident_sweep_free(meas);
+    flex_ws_free(ws);
+    flex_arm_free(arm);
+    return rc;
+}

@@ -1,0 +1,303 @@
+/* cmd_freq.c: `flexid freq` (natural frequencies and families at configurations, interface.md)
+ * and `flexid sweep` (the same along an ordered sweep, with track ids that follow each mode's
+ * shape across crossings, model-notes section 5). */
+#include "cli.h"
+#include "commands.h"
+#include "plot.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+enum { OPT_FROM = 2000, OPT_TO, OPT_STEPS, OPT_PLOT };
+
+static const char freq_usage[] =
+    "usage: flexid freq [--arm FILE] [--set NAME=VALUE]... (--at TH1,TH2,TH3 | --configs FILE)\n"
+    "                   [--lock J[,J...]] [--unit norm|Hz|rad/s] [--format table|csv]\n"
+    "\n"
+    "Natural frequencies and mode families (t tangential, r radial) of the arm linearized at\n"
+    "each configuration; rigid modes print 0, an unstable mode (gravity) prints minus its\n"
+    "growth rate. Angles in degrees, one per joint.\n"
+    "\n"
+    "  --arm FILE        arm description (docs/arm-format.md); default: the reference arm\n"
+    "  --set NAME=VALUE  override a named parameter (repeatable)\n"
+    "  --at A,B,C        one configuration\n"
+    "  --configs FILE    CSV: config,theta1_deg,theta2_deg,theta3_deg[,lock] (- = stdin)\n"
+    "  --lock J,...      lock joints (added to a row's lock column)\n"
+    "  --unit U          norm (multiples of omega, default), Hz or rad/s\n"
+    "  --format F        table (default) or csv: config,theta*_deg,mode,family,freq\n"
+    "\n"
+    "Locking a joint brakes its rotor: a rigid joint's angle is held; behind a compliant gear\n"
+    "the link side still moves on the gear spring.\n";
+
+static const char sweep_usage[] =
+    "usage: flexid sweep [--arm FILE] [--set NAME=VALUE]...\n"
+    "                    (--configs FILE | --from A,B,C --to A,B,C --steps N)\n"
+    "                    [--lock J[,J...]] [--unit norm|Hz|rad/s] [--format table|csv]\n"
+    "                    [--plot FILE.svg|FILE.png]\n"
+    "\n"
+    "Frequencies along an ordered sweep of configurations, with a track id per mode that\n"
+    "follows its shape (mass-weighted MAC between neighbours, optimal assignment), so that\n"
+    "crossing branches keep their ids. Output: the columns of `flexid freq` and `track`.\n"
+    "`--steps N` gives N configurations from --from to --to inclusive (N >= 2).\n"
+    "`--plot FILE.svg|FILE.png` draws the frequencies along the sweep, one line per track,\n"
+    "coloured by family (the paper's Table 2 as a picture, crossings visible).\n";
+
+typedef struct {
+    const cli_model_opts *o;
+    flex_arm *arm;
+    flex_ws *ws;
+    flex_tracker *tracker;       /* sweep only */
+    unsigned base_locks;
+    double unit;
+    int njoints, rows;
+    int ids[FLEX_MAX_COORDS];
+    /* for --plot: one entry per printed mode */
+    int keep, nkept, cap;
+    double *kx, *kf;
+    int *kid;
+    char *kfam;
+    double x;              /* abscissa of the current configuration */
+} freq_run;
+
+static int keep_mode(freq_run *r, double f, int id, char fam)
+{
+    if (r->nkept == r->cap) {
+        int cap = r->cap ? 2 * r->cap : 1024;
+        double *kx = realloc(r->kx, (size_t)cap * sizeof *kx);
+        if (kx) r->kx = kx;
+        double *kf = realloc(r->kf, (size_t)cap * sizeof *kf);
+        if (kf) r->kf = kf;
+        int *kid = realloc(r->kid, (size_t)cap * sizeof *kid);
+        if (kid) r->kid = kid;
+        char *kfam = realloc(r->kfam, (size_t)cap);
+        if (kfam) r->kfam = kfam;
+        if (!kx || !kf || !kid || !kfam) return -1;
+        r->cap = cap;
+    }
+    r->kx[r->nkept] = r->x;
+    r->kf[r->nkept] = f;
+    r->kid[r->nkept] = id;
+    r->kfam[r->nkept++] = fam;
+    return 0;
+}
+
+/* The sweep as a picture: one line per track id, coloured by its family. */
+static int plot_sweep(const freq_run *r, const char *path, const char *xlabel, char *err, size_t errlen)
+{
+    int maxid = 0, rc = -1;
+    for (int i = 0; i < r->nkept; i++) maxid = r->kid[i] > maxid ? r->kid[i] : maxid;
+    plot_series *series = calloc((size_t)maxid + 1, sizeof *series);
+    double *xs = malloc((size_t)r->nkept * sizeof *xs), *fs = malloc((size_t)r->nkept * sizeof *fs);
+    if (!series || !xs || !fs) { snprintf(err, errlen, "out of memory"); goto done; }
+    int off = 0, ns = 0, labelled_t = 0, labelled_r = 0;
+    for (int id = 1; id <= maxid; id++) {   /* points of one track, in sweep order */
+        int n = 0, nt = 0;
+        for (int i = 0; i < r->nkept; i++)
+            if (r->kid[i] == id) {
+                xs[off + n] = r->kx[i];
+                fs[off + n++] = r->kf[i];
+                nt += r->kfam[i] == 't';
+            }
+        if (n == 0) continue;
+        int t = 2 * nt >= n;
+        const char *label = NULL;
+        if (t && !labelled_t++) label = "tangential";
+        if (!t && !labelled_r++) label = "radial";
+        series[ns++] = (plot_series){ label, n, xs + off, fs + off, t ? PLOT_T : PLOT_R, PLOT_LINE };
+        off += n;
+    }
+    char ylabel[64];
+    snprintf(ylabel, sizeof ylabel, "frequency [%s]", cli_unit_label(r->o));
+    plot_panel panel = { "Natural frequencies along the sweep (modes tracked by shape)", xlabel, ylabel, 0, 0, ns, series, 0 };
+    rc = plot_panels(path, 1, &panel, err, errlen);
+done:
+    free(series);
+    free(xs);
+    free(fs);
+    return rc;
+}
+
+static void print_header(const freq_run *r)
+{
+    if (r->o->csv) {
+        printf("config");
+        fio_angle_header(stdout, r->njoints);
+        printf(",mode,family,freq%s\n", r->tracker ? ",track" : "");
+    } else {
+        printf("%-10s", "config");
+        for (int j = 0; j < r->njoints; j++) printf(" %9s%d", "theta", j + 1);
+        printf(" %5s %6s %14s%s\n", "mode", "family", ident_unit_name(r->o->unit), r->tracker ? "  track" : "");
+    }
+}
+
+/* Evaluate one configuration and print its modes. */
+static int run_config(freq_run *r, const char *id, const double *deg, unsigned locks)
+{
+    double th[FLEX_MAX_JOINTS];
+    for (int j = 0; j < r->njoints; j++) th[j] = cli_rad(deg[j]);
+    if (flex_ws_set_locks(r->ws, locks | r->base_locks) != FLEX_OK)
+        return cli_error("%s", flex_ws_errmsg(r->ws));
+    if (flex_eval(r->ws, th, r->tracker ? FLEX_WANT_SHAPES : 0) != FLEX_OK)
+        return cli_fail(EXIT_COMPUTE, "config %s: %s", id, flex_ws_errmsg(r->ws));
+    if (r->tracker && flex_tracker_step(r->tracker, r->ws, r->ids) != FLEX_OK)
+        return cli_fail(EXIT_COMPUTE, "config %s: mode tracking failed", id);
+    const double *freq = flex_freqs(r->ws);
+    const flex_family *family = flex_families(r->ws);
+    for (int m = 0; m < flex_nmodes(r->ws); m++) {
+        double f = freq[m] * r->unit;
+        char fam = (char)family[m];
+        if (r->keep && keep_mode(r, f, r->ids[m], fam)) return cli_error("out of memory");
+        if (r->o->csv) {
+            fio_csv_field(stdout, id);
+            for (int j = 0; j < r->njoints; j++) printf(",%.10g", deg[j]);
+            printf(",%d,%c,%.10g", m + 1, fam, f);
+            if (r->tracker) printf(",%d", r->ids[m]);
+            putchar('\n');
+        } else {
+            printf("%-10s", id);
+            for (int j = 0; j < r->njoints; j++) printf(" %10.4f", deg[j]);
+            printf(" %5d %6c %14.6f", m + 1, fam, f);
+            if (r->tracker) printf("  %5d", r->ids[m]);
+            if (f < 0) printf("  unstable: growth rate %.6f", -f);
+            putchar('\n');
+        }
+    }
+    r->rows++;
+    return EXIT_OK;
+}
+
+/* --configs: validated completely first, so bad input prints no data at all; then streamed. */
+static int run_configs_file(freq_run *r)
+{
+    char err[FIO_ERRLEN];
+    fio_configs *in;
+    if (fio_configs_open(r->o->configs, r->njoints, &in, err)) return cli_error("%s", err);
+    int rc = EXIT_OK;
+    for (int pass = 0; pass < 2 && rc == EXIT_OK; pass++) {
+        if (pass == 1) {
+            if (fio_configs_rewind(in, err)) { rc = cli_error("%s", err); break; }
+            print_header(r);
+        }
+        int nrows = 0, got;
+        const char *id;
+        double deg[FLEX_MAX_JOINTS];
+        unsigned locks;
+        while (rc == EXIT_OK && (got = fio_configs_next(in, &id, deg, &locks, err)) == 1) {
+            nrows++;
+            r->x = nrows;
+            if (pass == 1) rc = run_config(r, id, deg, locks);
+        }
+        if (rc == EXIT_OK && got < 0) rc = cli_error("%s", err);
+        if (rc == EXIT_OK && nrows == 0) rc = cli_error("%s: no configurations (header only)",
+                                                        strcmp(r->o->configs, "-") ? r->o->configs : "<stdin>");
+    }
+    fio_configs_close(in);
+    return rc;
+}
+
+typedef struct {
+    const char *from, *to, *steps, *plot;
+} sweep_args;
+
+static int sweep_option(void *ctx, int id, const char *arg)
+{
+    sweep_args *a = ctx;
+    char err[512];
+    switch (id) {
+    case OPT_FROM: a->from = arg; return 0;
+    case OPT_TO: a->to = arg; return 0;
+    case OPT_STEPS: a->steps = arg; return 0;
+    case OPT_PLOT:
+        if (plot_check_path(arg, err, sizeof err)) return cli_error("--plot %s", err);
+        a->plot = arg;
+        return 0;
+    }
+    return EXIT_USAGE;
+}
+
+static int freq_main(int argc, char **argv, int sweep)
+{
+    static const struct option sweep_options[] = {
+        { "from", required_argument, NULL, OPT_FROM },
+        { "to", required_argument, NULL, OPT_TO },
+        { "steps", required_argument, NULL, OPT_STEPS },
+        { "plot", required_argument, NULL, OPT_PLOT },
+        { NULL, 0, NULL, 0 }
+    };
+    const cli_command cmd = {
+        sweep ? "sweep" : "freq", sweep ? sweep_usage : freq_usage,
+        CO_ARM | CO_SET | CO_CONFIGS | CO_LOCK | CO_UNIT | CO_FORMAT | (sweep ? 0 : CO_AT),
+        sweep ? sweep_options : NULL, sweep_option, 0, 0
+    };
+    cli_model_opts o;
+    sweep_args sa = { 0 };
+    int first, pr = cli_parse(argc, argv, &cmd, &o, &sa, &first);
+    if (pr >= 0) return pr;
+    const char *from = sa.from, *to = sa.to, *steps = sa.steps, *plot = sa.plot;
+    char err[512];
+    if (sweep) {
+        int ranged = from || to || steps;
+        if (ranged && (!from || !to || !steps)) return cli_error("sweep: --from, --to and --steps go together");
+        if (ranged == !!o.configs) return cli_error("sweep: give --configs FILE or --from/--to/--steps");
+    } else if (!!o.at == !!o.configs) {
+        return cli_error("freq: give exactly one of --at or --configs (see flexid freq --help)");
+    }
+
+    freq_run r = { .o = &o, .keep = plot != NULL };
+    int rc = EXIT_OK;
+    char xlabel[96] = "configuration (row of the --configs file)";
+    if (!(r.arm = cli_load_arm(&o))) return EXIT_USAGE;
+    r.njoints = flex_arm_njoints(r.arm);
+    r.unit = cli_unit_factor(&o, r.arm);
+    if (o.lock && fio_parse_locks(o.lock, r.njoints, &r.base_locks, err, sizeof err)) {
+        rc = cli_error("--lock %s", err);
+        goto done;
+    }
+    r.ws = flex_ws_new(r.arm);
+    if (sweep) r.tracker = flex_tracker_new(flex_arm_ncoords(r.arm));
+    if (!r.ws || (sweep && !r.tracker)) { rc = cli_error("out of memory"); goto done; }
+
+    double a[FLEX_MAX_JOINTS], b[FLEX_MAX_JOINTS];
+    long n = 0;
+    if (o.at) {
+        if (cli_parse_angles(o.at, r.njoints, a, err, sizeof err)) { rc = cli_error("--at %s", err); goto done; }
+        print_header(&r);
+        rc = run_config(&r, "at", a, 0);
+    } else if (o.configs) {
+        rc = run_configs_file(&r);
+    } else {
+        if ((rc = cli_parse_long("--steps", steps, 2, 1000000, &n))) goto done;
+        if (cli_parse_angles(from, r.njoints, a, err, sizeof err)) { rc = cli_error("--from %s", err); goto done; }
+        if (cli_parse_angles(to, r.njoints, b, err, sizeof err)) { rc = cli_error("--to %s", err); goto done; }
+        print_header(&r);
+        int moving = -1, nmoving = 0;   /* one joint moving: plot against its angle */
+        for (int j = 0; j < r.njoints; j++)
+            if (a[j] != b[j]) { moving = j; nmoving++; }
+        if (nmoving == 1) snprintf(xlabel, sizeof xlabel, "theta%d [deg]", moving + 1);
+        else snprintf(xlabel, sizeof xlabel, "configuration, from (%s) to (%s) deg", from, to);
+        for (long i = 0; i < n && rc == EXIT_OK; i++) {
+            double deg[FLEX_MAX_JOINTS], s = (double)i / (double)(n - 1);
+            char id[24];
+            for (int j = 0; j < r.njoints; j++) deg[j] = a[j] + s * (b[j] - a[j]);
+            r.x = nmoving == 1 ? deg[moving] : (double)(i + 1);
+            snprintf(id, sizeof id, "%ld", i + 1);
+            rc = run_config(&r, id, deg, 0);
+        }
+    }
+    if (rc == EXIT_OK && plot && plot_sweep(&r, plot, xlabel, err, sizeof err)) rc = cli_error("--plot %s", err);
+    if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the output failed");
+done:
+    free(r.kx);
+    free(r.kf);
+    free(r.kid);
+    free(r.kfam);
+    flex_tracker_free(r.tracker);
+    flex_ws_free(r.ws);
+    flex_arm_free(r.arm);
+    return rc;
+}
+
+int cmd_freq(int argc, char **argv) { return freq_main(argc, argv, 0); }
+int cmd_sweep(int argc, char **argv) { return freq_main(argc, argv, 1); }

@@ -1,0 +1,98 @@
+/* cmd_peaks.c: `flexid peaks`: resonance peaks of a measured sweep (interface.md), printed as
+ * measured-peaks rows, so that `flexid peaks sweep.csv ... | flexid fit -` calibrates the arm. */
+#include "cli.h"
+#include "commands.h"
+
+#include <math.h>
+#include <string.h>
+
+static const char peaks_usage[] =
+    "usage: flexid peaks SWEEP.csv [--arm FILE] [--config ID] [--at TH1,TH2,TH3] [--lock J,...]\n"
+    "                   [--family t|r] [--prominence DB]\n"
+    "\n"
+    "Finds the resonance peaks of a swept-sine response (CSV freq,magnitude[,phase_deg], linear\n"
+    "magnitude, increasing frequency; `-` = stdin): local maxima standing at least DB (default\n"
+    "6) above the higher of their two saddles (topographic prominence, so noise ripples do not\n"
+    "count), refined between grid points by a parabola in (log f, dB), with a half-power damping\n"
+    "estimate. Prints them in the measured-peaks format of `flexid fit` (config, the angles of\n"
+    "--at, family, freq in the sweep's own unit, empty sigma, lock) with the extra columns zeta and\n"
+    "prominence_db. Defaults: --config sweep, angles 0.\n";
+
+enum { OPT_CONFIG = 2500, OPT_FAMILY, OPT_PROMINENCE };
+enum { MAX_FOUND = 1000 };
+
+typedef struct {
+    const char *config, *family;
+    double prominence;
+} peaks_args;
+
+static int peaks_option(void *ctx, int id, const char *arg)
+{
+    peaks_args *a = ctx;
+    switch (id) {
+    case OPT_CONFIG:
+        if (!*arg || strlen(arg) > 60 || strpbrk(arg, ",\"\n\r"))
+            return cli_error("--config \"%s\": up to 60 characters, no comma, quote or newline", arg);
+        a->config = arg;
+        return 0;
+    case OPT_FAMILY:
+        if (strcmp(arg, "t") && strcmp(arg, "r")) return cli_error("--family %s: t or r", arg);
+        a->family = arg;
+        return 0;
+    case OPT_PROMINENCE:
+        if (fio_parse_double(arg, &a->prominence) || !(a->prominence > 0))
+            return cli_error("--prominence %s: a positive number of dB", arg);
+        return 0;
+    }
+    return EXIT_USAGE;
+}
+
+int cmd_peaks(int argc, char **argv)
+{
+    static const struct option options[] = {
+        { "config", required_argument, NULL, OPT_CONFIG }, { "family", required_argument, NULL, OPT_FAMILY },
+        { "prominence", required_argument, NULL, OPT_PROMINENCE },
+        { NULL, 0, NULL, 0 }
+    };
+    static const cli_command cmd = { "peaks", peaks_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK, options, peaks_option, 1, 1 };
+    cli_model_opts o;
+    peaks_args pa = { "sweep", "", 6 };
+    int first, pr = cli_parse(argc, argv, &cmd, &o, &pa, &first);
+    if (pr >= 0) return pr;
+    const char *config = pa.config, *family = pa.family;
+    double prominence = pa.prominence;
+    char err[FIO_ERRLEN];
+    flex_arm *arm = cli_load_arm(&o);
+    if (!arm) return EXIT_USAGE;
+    int rc = EXIT_USAGE, nj = flex_arm_njoints(arm);
+    double deg[FLEX_MAX_JOINTS] = { 0 };
+    unsigned locks = 0;
+    ident_sweep *s = NULL;
+    static ident_found_peak found[MAX_FOUND];
+    if (o.at && cli_parse_angles(o.at, nj, deg, err, sizeof err)) { cli_error("--at %s", err); goto done; }
+    if (o.lock && fio_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
+    const char *path = argv[first];
+    if (fio_read_sweep(path, IDENT_UNIT_NORM, &s, err)) { cli_error("%s", err); goto done; }
+    int n = 0;
+    if (ident_find_peaks(s, prominence, found, MAX_FOUND, &n)) { rc = cli_fail(EXIT_COMPUTE, "peak finding failed"); goto done; }
+    if (n == 0)
+        fprintf(stderr, "flexid: %s: no peak stands %g dB above its surroundings\n", strcmp(path, "-") ? path : "<stdin>",
+                prominence);
+    printf("config");
+    fio_angle_header(stdout, nj);
+    printf(",family,freq,sigma,lock,zeta,prominence_db\n");
+    char lockcol[3 * FLEX_MAX_JOINTS + 1];
+    fio_format_locks(locks, nj, lockcol, sizeof lockcol);
+    for (int i = 0; i < n; i++) {
+        printf("%s", config);
+        for (int j = 0; j < nj; j++) printf(",%.10g", deg[j]);
+        printf(",%s,%.8g,,%s,", family, found[i].freq, lockcol);
+        if (isfinite(found[i].zeta)) printf("%.4g", found[i].zeta);
+        printf(",%.3g\n", found[i].prominence);
+    }
+    rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
+done:
+    ident_sweep_free(s);
+    flex_arm_free(arm);
+    return rc;
+}

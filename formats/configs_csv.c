@@ -1,0 +1,123 @@
+/* configs_csv.c: configuration lists (docs/file-formats.md): config,theta1_deg..thetaN_deg and
+ * an optional lock column, streamed row by row. Standard input is kept in a temporary file so
+ * that a list can be checked completely before any output, then read again; messages still
+ * name it <stdin>. */
+#include "fio.h"
+#include "csvread.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+struct fio_configs_s {
+    csvr *in;
+    int njoints, ncols, cid, clock;
+    int col[FLEX_MAX_JOINTS];
+};
+
+/* The header: which column is which. */
+static fio_status read_header(fio_configs *c, char *msg)
+{
+    int got = csvr_next(c->in);
+    const char *p = csvr_path(c->in);
+    if (got < 0) { if (msg) snprintf(msg, FIO_ERRLEN, "%s", csvr_error(c->in)); return FIO_ESYNTAX; }
+    if (got == 0) { if (msg) snprintf(msg, FIO_ERRLEN, "%s: empty file (expected a header line)", p); return FIO_ESYNTAX; }
+    c->ncols = csvr_nfields(c->in);
+    c->cid = csvr_column(c->in, "config");
+    c->clock = csvr_column(c->in, "lock");
+    int missing = csvr_angle_columns(c->in, c->njoints, c->col), line = csvr_line(c->in);
+    if (csvr_duplicate(c->in)) {
+        if (msg) snprintf(msg, FIO_ERRLEN, "%s:%d: column %.60s given twice", p, line, csvr_duplicate(c->in));
+        return FIO_ESYNTAX;
+    }
+    if (missing) { if (msg) snprintf(msg, FIO_ERRLEN, "%s:%d: missing column theta%d_deg", p, line, missing); return FIO_ESYNTAX; }
+    if (c->cid < 0) { if (msg) snprintf(msg, FIO_ERRLEN, "%s:%d: missing column config", p, line); return FIO_ESYNTAX; }
+    return FIO_OK;
+}
+
+fio_status fio_configs_open(const char *path, int njoints, fio_configs **out, char *msg)
+{
+    char err[FIO_ERRLEN], tmp[64] = "";
+    *out = NULL;
+    fio_configs *c = calloc(1, sizeof *c);
+    if (!c) { if (msg) snprintf(msg, FIO_ERRLEN, "%s: out of memory", path); return FIO_ENOMEM; }
+    c->njoints = njoints;
+    if (strcmp(path, "-") == 0) {   /* standard input cannot be read twice: keep a copy */
+        const char *dir = getenv("TMPDIR");
+        if (!dir || !*dir || strlen(dir) > 40) dir = "/tmp";
+        snprintf(tmp, sizeof tmp, "%s/flexid-configs-XXXXXX", dir);
+        int fd = mkstemp(tmp);
+        FILE *fp = fd >= 0 ? fdopen(fd, "wb") : NULL;
+        char buf[1 << 15];
+        size_t n;
+        int ok = fp != NULL;
+        while (ok && (n = fread(buf, 1, sizeof buf, stdin)) > 0) ok = fwrite(buf, 1, n, fp) == n;
+        ok = ok && !ferror(stdin);
+        if (fp && fclose(fp) != 0) ok = 0;
+        if (fd >= 0 && !fp) close(fd);
+        if (!ok) {
+            if (fd >= 0) unlink(tmp);
+            free(c);
+            if (msg) snprintf(msg, FIO_ERRLEN, "<stdin>: cannot keep a copy of the configurations in %s", tmp);
+            return FIO_EIO;
+        }
+    }
+    c->in = tmp[0] ? csvr_open_named(tmp, "<stdin>", err, sizeof err) : csvr_open(path, err, sizeof err);
+    if (tmp[0]) unlink(tmp);   /* the open file stays readable */
+    if (!c->in) {
+        free(c);
+        if (msg) snprintf(msg, FIO_ERRLEN, "%s", err);
+        return FIO_EIO;
+    }
+    fio_status st = read_header(c, msg);
+    if (st) { fio_configs_close(c); return st; }
+    *out = c;
+    return FIO_OK;
+}
+
+void fio_configs_close(fio_configs *c)
+{
+    if (!c) return;
+    csvr_close(c->in);
+    free(c);
+}
+
+fio_status fio_configs_rewind(fio_configs *c, char *msg)
+{
+    if (csvr_rewind(c->in) != 0) {
+        if (msg) snprintf(msg, FIO_ERRLEN, "%s: cannot read it twice", csvr_path(c->in));
+        return FIO_EIO;
+    }
+    return read_header(c, msg);
+}
+
+int fio_configs_next(fio_configs *c, const char **id, double *deg, unsigned *locks, char *msg)
+{
+    csvr *in = c->in;
+    int got = csvr_next(in);
+    const char *p = csvr_path(in);
+    char err[256];
+    if (got < 0) { if (msg) snprintf(msg, FIO_ERRLEN, "%s", csvr_error(in)); return FIO_ESYNTAX; }
+    if (got == 0) return 0;
+    int line = csvr_line(in);
+    if (csvr_nfields(in) != c->ncols) {
+        if (msg) snprintf(msg, FIO_ERRLEN, "%s:%d: %d fields, the header has %d", p, line, csvr_nfields(in), c->ncols);
+        return FIO_ESYNTAX;
+    }
+    *id = csvr_field(in, c->cid);
+    if (!**id) { if (msg) snprintf(msg, FIO_ERRLEN, "%s:%d: empty config id", p, line); return FIO_ESYNTAX; }
+    for (int j = 0; j < c->njoints; j++)
+        if (fio_parse_double(csvr_field(in, c->col[j]), &deg[j])) {
+            if (msg)
+                snprintf(msg, FIO_ERRLEN, "%s:%d: theta%d_deg \"%.40s\" is not a finite number", p, line, j + 1,
+                         csvr_field(in, c->col[j]));
+            return FIO_ESYNTAX;
+        }
+    *locks = 0;
+    if (c->clock >= 0 && fio_parse_locks(csvr_field(in, c->clock), c->njoints, locks, err, sizeof err)) {
+        if (msg) snprintf(msg, FIO_ERRLEN, "%s:%d: lock %s", p, line, err);
+        return FIO_ESYNTAX;
+    }
+    return 1;
+}

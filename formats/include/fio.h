@@ -1,0 +1,98 @@
+/* fio.h: flexid's file formats (docs/file-formats.md): measured peaks, swept-sine responses,
+ * configuration lists, fit specifications. Readers check every field and build the
+ * identification library's data (ident.h); every refusal names the file and the line.
+ *
+ * Conventions: fio_status codes (0 success, negative failure, with fio_strerror); a reader's
+ * message goes to the caller's msg[FIO_ERRLEN] as "FILE:LINE: what", with the whole path (may
+ * be NULL). "-" reads standard input, named "<stdin>" in messages. No global state. */
+#ifndef FIO_H
+#define FIO_H
+
+#include "ident.h"
+
+#include <stdio.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum {
+    FIO_OK = 0,          /* success */
+    FIO_EINVAL = -1,     /* bad argument */
+    FIO_ENOMEM = -2,     /* allocation failed */
+    FIO_EIO = -3,        /* the file cannot be opened or read */
+    FIO_ESYNTAX = -4,    /* malformed content (the message names the line) */
+    FIO_ELIMIT = -5      /* beyond a documented limit (field or line length, points, rows) */
+} fio_status;
+
+const char *fio_strerror(fio_status st);
+
+enum { FIO_ERRLEN = 8192 };
+
+/* ---------------------------------------------------------------- fields */
+
+/* A whole string that is a finite number (spaces around allowed). */
+fio_status fio_parse_double(const char *s, double *v);
+/* A lock list ("2,3" or "2 3"; empty = none) into a bit set; the message says why not. */
+fio_status fio_parse_locks(const char *s, int njoints, unsigned *mask, char *msg, size_t msglen);
+/* A lock set as the `lock` column writes it ("2 3"). */
+void fio_format_locks(unsigned mask, int njoints, char *buf, size_t len);
+/* A CSV field: as it is, or quoted when it holds a comma, quote or line break. */
+void fio_csv_field(FILE *fp, const char *s);
+/* The angle columns of a header after its first column: ",theta1_deg,...,thetaN_deg". */
+void fio_angle_header(FILE *fp, int njoints);
+
+/* ---------------------------------------------------------------- measured peaks */
+
+/* A measured-peaks CSV (config,theta1_deg..thetaN_deg,family,freq[,sigma][,lock][,mode][,unit])
+ * into new data (*out, the caller frees it). Frequencies are in `unit` unless a unit column
+ * says otherwise row by row. */
+fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_data **out, char *msg);
+
+/* ---------------------------------------------------------------- swept-sine responses */
+
+/* A swept-sine response CSV (freq,magnitude[,phase_deg], linear magnitude, increasing
+ * frequency) into a new sweep (*out) in `unit`. */
+fio_status fio_read_sweep(const char *path, ident_unit unit, ident_sweep **out, char *msg);
+
+/* ---------------------------------------------------------------- configuration lists */
+
+/* A stream over a configurations CSV (config,theta1_deg..thetaN_deg[,lock]). */
+typedef struct fio_configs_s fio_configs;
+
+fio_status fio_configs_open(const char *path, int njoints, fio_configs **out, char *msg);
+void fio_configs_close(fio_configs *c);
+/* The next row: 1 a row (id, deg[njoints], locks), 0 the end, a negative status on a bad row
+ * (message). id points into the stream until the next call. */
+int fio_configs_next(fio_configs *c, const char **id, double *deg, unsigned *locks, char *msg);
+/* Back to the first row (standard input too: it is kept). */
+fio_status fio_configs_rewind(fio_configs *c, char *msg);
+
+/* ---------------------------------------------------------------- fit specifications */
+
+enum { FIO_SPEC_MAX_BOUNDS = 16, FIO_SPEC_MAX_SETS = 64, FIO_PATHLEN = 4096 };
+
+typedef struct {
+    char data[FIO_PATHLEN];      /* resolved against the spec's directory */
+    char arm[FIO_PATHLEN];       /* "" = reference arm */
+    char free_list[512];         /* "" = not given */
+    int free_line;
+    int nbounds;
+    struct { char name[32]; double lower, upper; int line; } bound[FIO_SPEC_MAX_BOUNDS];
+    int nsets;
+    char set[FIO_SPEC_MAX_SETS][96]; /* NAME=VALUE */
+    int set_line[FIO_SPEC_MAX_SETS];
+    char algo[32];               /* "" = not given */
+    char unit[16];               /* "" = not given */
+    long starts, maxeval;        /* 0 = not given */
+    long long seed;              /* -1 = not given */
+} fio_spec;
+
+/* A fit specification (docs/fit-format.md). */
+fio_status fio_read_spec(const char *path, fio_spec *s, char *msg);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,173 @@
+/* peaks_csv.c: the measured-peaks file (docs/file-formats.md): one row per peak, every field
+ * checked, rows of one configuration consistent in angles and locks; the data are built
+ * through ident.h, which checks the values once more. A repeated header row (concatenated
+ * files) is skipped. */
+#include "fio.h"
+#include "csvread.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <math.h>
+
+static const char *trim(const char *s, char *buf, size_t len)
+{
+    while (*s == ' ' || *s == '\t') s++;
+    size_t n = strlen(s);
+    while (n && (s[n - 1] == ' ' || s[n - 1] == '\t' || s[n - 1] == '\r')) n--;
+    if (n >= len) n = len - 1;
+    memcpy(buf, s, n);
+    buf[n] = '\0';
+    return buf;
+}
+
+/* "FILE:LINE: what" for the current row. */
+static fio_status bad(const csvr *in, char *msg, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static fio_status bad(const csvr *in, char *msg, const char *fmt, ...)
+{
+    if (!msg) return FIO_ESYNTAX;
+    int k = snprintf(msg, FIO_ERRLEN, "%s:%d: ", csvr_path(in), csvr_line(in));
+    va_list ap;
+    va_start(ap, fmt);
+    if (k >= 0 && k < FIO_ERRLEN) vsnprintf(msg + k, (size_t)(FIO_ERRLEN - k), fmt, ap);
+    va_end(ap);
+    return FIO_ESYNTAX;
+}
+
+/* The header's fields, kept to recognize a repeated header. */
+typedef struct {
+    int n;
+    char *f[CSVR_MAX_FIELDS];
+} header_copy;
+
+static int keep_header(header_copy *h, const csvr *in)
+{
+    h->n = csvr_nfields(in);
+    for (int i = 0; i < h->n; i++) {
+        size_t len = strlen(csvr_field(in, i)) + 1;
+        if (!(h->f[i] = malloc(len))) return -1;
+        memcpy(h->f[i], csvr_field(in, i), len);
+    }
+    return 0;
+}
+
+static void drop_header(header_copy *h)
+{
+    for (int i = 0; i < h->n; i++) free(h->f[i]);
+    h->n = 0;
+}
+
+fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_data **out, char *msg)
+{
+    char err[FIO_ERRLEN];
+    *out = NULL;
+    csvr *in = csvr_open(path, err, sizeof err);
+    if (!in) { if (msg) snprintf(msg, FIO_ERRLEN, "%s", err); return FIO_EIO; }
+    ident_data *d = ident_data_new(njoints);
+    header_copy hdr = { 0 };
+    fio_status st = FIO_OK;
+    int got;
+    if (!d) { st = FIO_ENOMEM; if (msg) snprintf(msg, FIO_ERRLEN, "%s: out of memory", csvr_path(in)); goto done; }
+    if ((got = csvr_next(in)) <= 0) {
+        st = got < 0 ? FIO_ESYNTAX : FIO_ESYNTAX;
+        if (msg && got < 0) snprintf(msg, FIO_ERRLEN, "%s", csvr_error(in));
+        else if (msg) snprintf(msg, FIO_ERRLEN, "%s: empty file (expected the header config,theta1_deg,...,family,freq)", csvr_path(in));
+        goto done;
+    }
+    if (ident_data_set_source(d, csvr_path(in), csvr_comments(in)) || keep_header(&hdr, in)) {
+        st = FIO_ENOMEM;
+        if (msg) snprintf(msg, FIO_ERRLEN, "%s: out of memory", csvr_path(in));
+        goto done;
+    }
+    int ncols = csvr_nfields(in), col_theta[FLEX_MAX_JOINTS];
+    int col_config = csvr_column(in, "config"), col_family = csvr_column(in, "family");
+    int col_freq = csvr_column(in, "freq"), col_sigma = csvr_column(in, "sigma");
+    int col_lock = csvr_column(in, "lock"), col_mode = csvr_column(in, "mode"), col_unit = csvr_column(in, "unit");
+    const char *missing = col_config < 0 ? "config" : col_family < 0 ? "family" : col_freq < 0 ? "freq" : NULL;
+    if (csvr_duplicate(in)) { st = bad(in, msg, "column %.60s given twice", csvr_duplicate(in)); goto done; }
+    if (missing) { st = bad(in, msg, "missing column %s", missing); goto done; }
+    int missing_joint = csvr_angle_columns(in, njoints, col_theta);
+    if (missing_joint) { st = bad(in, msg, "missing column theta%d_deg", missing_joint); goto done; }
+
+    while ((got = csvr_next(in)) == 1) {
+        char buf[IDENT_IDLEN], lerr[200];
+        if (csvr_same_row(in, hdr.f, hdr.n)) continue;   /* a header again: files put together */
+        if (csvr_nfields(in) != ncols) { st = bad(in, msg, "%d fields, the header has %d", csvr_nfields(in), ncols); goto done; }
+        ident_peak pk = { .line = csvr_line(in), .unit = unit };
+        double deg[FLEX_MAX_JOINTS];
+        unsigned locks = 0;
+        const char *id = csvr_field(in, col_config);
+        if (strlen(id) >= IDENT_IDLEN) { st = bad(in, msg, "config id longer than %d characters", IDENT_IDLEN - 1); goto done; }
+        id = trim(id, buf, sizeof buf);
+        if (!*id) { st = bad(in, msg, "empty config id"); goto done; }
+        for (int j = 0; j < njoints; j++)
+            if (fio_parse_double(csvr_field(in, col_theta[j]), &deg[j])) {
+                st = bad(in, msg, "theta%d_deg \"%.40s\" is not a finite number", j + 1, csvr_field(in, col_theta[j]));
+                goto done;
+            }
+        char fam[8];
+        trim(csvr_field(in, col_family), fam, sizeof fam);
+        if (strcmp(fam, "t") && strcmp(fam, "r") && strcmp(fam, "x") && *fam) {
+            st = bad(in, msg, "family \"%.40s\" must be t, r, x (ignore the row) or empty", csvr_field(in, col_family));
+            goto done;
+        }
+        pk.family = fam[0];
+        if (fio_parse_double(csvr_field(in, col_freq), &pk.freq) || !(pk.freq > 0)) {
+            st = bad(in, msg, "freq \"%.40s\" is not a positive finite number", csvr_field(in, col_freq));
+            goto done;
+        }
+        if (col_unit >= 0) {
+            char ub[16];
+            if (*trim(csvr_field(in, col_unit), ub, sizeof ub) && ident_unit_parse(ub, &pk.unit)) {
+                st = bad(in, msg, "unit \"%.40s\" must be norm, Hz or rad/s", csvr_field(in, col_unit));
+                goto done;
+            }
+        }
+        if (col_sigma >= 0) {
+            char sb[64];
+            if (*trim(csvr_field(in, col_sigma), sb, sizeof sb) && (fio_parse_double(sb, &pk.sigma) || !(pk.sigma > 0))) {
+                st = bad(in, msg, "sigma \"%.40s\" is not a positive finite number", csvr_field(in, col_sigma));
+                goto done;
+            }
+        }
+        if (col_lock >= 0 && fio_parse_locks(csvr_field(in, col_lock), njoints, &locks, lerr, sizeof lerr)) {
+            st = bad(in, msg, "lock %s", lerr);
+            goto done;
+        }
+        if (col_mode >= 0) {
+            char mb[32], *end;
+            if (*trim(csvr_field(in, col_mode), mb, sizeof mb)) {
+                long m = strtol(mb, &end, 10);
+                if (*end || m < 1 || m > FLEX_MAX_COORDS) {
+                    st = bad(in, msg, "mode \"%.40s\" must be a model mode number from 1 to %d", mb, FLEX_MAX_COORDS);
+                    goto done;
+                }
+                pk.pin = (int)m;
+            }
+        }
+        int c = ident_data_find_config(d, id);
+        if (c < 0) {
+            if (ident_data_add_config(d, id, deg, locks, pk.line, &c)) { st = bad(in, msg, "%s", ident_data_errmsg(d)); goto done; }
+        } else {
+            ident_config oc;
+            ident_data_config(d, c, &oc);
+            for (int j = 0; j < njoints; j++)
+                if (fabs(oc.deg[j] - deg[j]) > 1e-9 * fmax(1, fabs(deg[j]))) {
+                    st = bad(in, msg, "config %s: theta%d_deg %g conflicts with %g on line %d", id, j + 1, deg[j],
+                             oc.deg[j], oc.line);
+                    goto done;
+                }
+            if (oc.locks != locks) { st = bad(in, msg, "config %s: lock conflicts with line %d", id, oc.line); goto done; }
+        }
+        if (ident_data_add_peak(d, c, &pk)) { st = bad(in, msg, "%s", ident_data_errmsg(d)); goto done; }
+    }
+    if (got < 0) { st = FIO_ESYNTAX; if (msg) snprintf(msg, FIO_ERRLEN, "%s", csvr_error(in)); goto done; }
+    if (ident_data_npeaks(d) == 0) { st = FIO_ESYNTAX; if (msg) snprintf(msg, FIO_ERRLEN, "%s: no peaks (header only)", csvr_path(in)); goto done; }
+done:
+    drop_header(&hdr);
+    csvr_close(in);
+    if (st) ident_data_free(d);
+    else *out = d;
+    return st;
+}

@@ -1,0 +1,328 @@
+/* ident.h: identification of a flexible arm's parameters from measured resonance frequencies
+ * (docs/model.md, "Identification"): measured peaks held in memory (built by the caller, or by a
+ * reader of the formats layer), their pairing with model modes, a weighted least-squares
+ * objective, NLopt searches from many starts, statistics and a diagnosis returned as data; peak
+ * finding in measured responses; named responses of the model.
+ *
+ * Conventions are those of flex.h: ident_status codes (0 success, negative failure, with
+ * ident_strerror); messages live on the handle (ident_data_errmsg, ident_fit_errmsg), are
+ * cleared on entry of every call on a non-const handle and set on failure; functions without a
+ * handle write their message into a caller's buffer msg[IDENT_ERRLEN] (may be NULL). NULL
+ * handles give IDENT_EINVAL (counts 0, pointers NULL, _free a no-op). Frequencies carry their
+ * unit (ident_unit) from the data to the results; the library never prints, exits or reads
+ * files. Threads: as in flex.h; ident_fit_run uses its own worker threads. */
+#ifndef IDENT_H
+#define IDENT_H
+
+#include "flex.h"
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum {
+    IDENT_OK = 0,          /* success */
+    IDENT_EINVAL = -1,     /* bad argument: NULL, an index out of range */
+    IDENT_ENOMEM = -2,     /* allocation failed */
+    IDENT_EVALUE = -3,     /* a value out of its range (frequency <= 0, bounds, sigma...) */
+    IDENT_ELIMIT = -4,     /* beyond a documented limit (peaks per configuration, free parameters) */
+    IDENT_ENAME = -5,      /* unknown name: parameter, algorithm, output, configuration */
+    IDENT_EMODEL = -6,     /* the forward model failed (the message says where) */
+    IDENT_ENOPOINT = -7,   /* the search found no point where the model could be evaluated */
+    IDENT_ENLOPT = -8,     /* NLopt refused the problem */
+    IDENT_ESTATE = -9      /* no such result yet: run first */
+} ident_status;
+
+const char *ident_strerror(ident_status st);
+
+enum {
+    IDENT_ERRLEN = 4608,               /* message buffers: room for a whole path and a line */
+    IDENT_MAX_FREE = 16,               /* free parameters of a fit */
+    IDENT_MAX_PEAKS_PER_CONFIG = 64,   /* measured peaks of one configuration */
+    IDENT_IDLEN = 64                   /* configuration ids, including the NUL */
+};
+
+/* ---------------------------------------------------------------- units */
+
+/* Frequency units: the model's own (multiples of the arm's omega), Hz, rad/s. */
+typedef enum { IDENT_UNIT_NORM, IDENT_UNIT_HZ, IDENT_UNIT_RADS } ident_unit;
+
+/* "norm", "Hz", "rad/s" (static storage). */
+const char *ident_unit_name(ident_unit u);
+/* Case-insensitive: norm, hz, rad/s. IDENT_ENAME for anything else. */
+ident_status ident_unit_parse(const char *s, ident_unit *u);
+/* Multiplier from model frequency units to unit u for an arm with this omega (rad/s per model
+ * unit): 1, omega / 2 pi, omega. */
+double ident_unit_factor(ident_unit u, double omega);
+
+/* ---------------------------------------------------------------- measured peaks */
+
+/* One measured resonance peak. */
+typedef struct {
+    double freq;         /* > 0, in `unit` */
+    ident_unit unit;
+    double sigma;        /* standard uncertainty, same unit; 0 = not given (equal relative weights) */
+    char family;         /* 't', 'r', 0 (pairs with either) or 'x' (ignored: kept, never paired) */
+    int pin;             /* model mode number (1-based) it must pair with; 0 = free */
+    int line;            /* where it came from (a file's line), for messages; 0 if none */
+} ident_peak;
+
+/* A configuration: where the arm stood, what was locked, its peaks. A view into the data. */
+typedef struct {
+    const char *id;
+    const double *deg;   /* njoints angles, degrees */
+    unsigned locks;      /* lock bit set (bit j-1: joint j) */
+    int npeaks;
+    const int *peak;     /* indices of its peaks, in the order they were added */
+    int line;            /* where it came from, 0 if none */
+} ident_config;
+
+/* Measured peaks grouped by configuration. */
+typedef struct ident_data_s ident_data;
+
+ident_data *ident_data_new(int njoints);   /* NULL on allocation failure or njoints outside 1..16 */
+void ident_data_free(ident_data *d);
+const char *ident_data_errmsg(const ident_data *d);
+/* Where the data came from: a name for messages ("datasets/x.csv") and free text (the file's
+ * provenance comments). Both copied. */
+ident_status ident_data_set_source(ident_data *d, const char *source, const char *provenance);
+/* A new configuration; its index into *index (may be NULL). IDENT_EVALUE for an id used
+ * before, an empty one, one longer than IDENT_IDLEN - 1 or non-finite angles. */
+ident_status ident_data_add_config(ident_data *d, const char *id, const double *deg, unsigned locks,
+                                   int line, int *index);
+/* A peak of configuration `config`. Checked: freq > 0 and finite, sigma >= 1e-10 freq (or 0),
+ * family t, r, 0 or x, pin in 0..FLEX_MAX_COORDS, at most IDENT_MAX_PEAKS_PER_CONFIG. */
+ident_status ident_data_add_peak(ident_data *d, int config, const ident_peak *p);
+/* A copy without configuration `config` (leave-one-out); NULL on allocation failure. */
+ident_data *ident_data_without(const ident_data *d, int config);
+
+int ident_data_njoints(const ident_data *d);
+int ident_data_nconfigs(const ident_data *d);
+int ident_data_npeaks(const ident_data *d);
+const char *ident_data_source(const ident_data *d);       /* "" if not set */
+const char *ident_data_provenance(const ident_data *d);   /* "" if not set */
+/* Views (valid until the data changes or is freed). */
+ident_status ident_data_config(const ident_data *d, int c, ident_config *out);
+const ident_peak *ident_data_peak(const ident_data *d, int k);   /* NULL out of range */
+/* Configuration of peak k, -1 out of range; index of a configuration id, -1 if none. */
+int ident_data_peak_config(const ident_data *d, int k);
+int ident_data_find_config(const ident_data *d, const char *id);
+
+/* ---------------------------------------------------------------- pairing */
+
+/* Pair the peaks of configuration c with distinct flexible, stable model modes of a compatible
+ * family (freq[nmodes], model units, and family[nmodes] of one evaluation), minimizing the sum
+ * of each pair's cost (weight^2 times the squared relative error, through the loss of
+ * ident_loss_cost) by an exact assignment; a peak may stay unpaired at `unpaired` times its
+ * weight^2. meas[k] is peak k's measured frequency in model units, weight[k] its weight (both
+ * indexed by peak, over the whole data). mode_of[i] (i over the config's peaks): 0-based mode,
+ * or -1. Returns the cost. */
+typedef enum { IDENT_LOSS_L2, IDENT_LOSS_SOFT_L1, IDENT_LOSS_HUBER, IDENT_LOSS_CAUCHY } ident_loss;
+/* The cost of a relative residual rel under a loss of scale s (in relative residual): rel^2
+ * for l2; s^2 rho((rel/s)^2) for the robust losses (rho as in the usual robust least squares:
+ * soft_l1 2(sqrt(1+z)-1), huber z or 2 sqrt(z)-1, cauchy ln(1+z)). */
+double ident_loss_cost(ident_loss loss, double scale, double rel);
+/* Name ("l2", "soft_l1", "huber", "cauchy") and lookup. */
+const char *ident_loss_name(ident_loss loss);
+ident_status ident_loss_parse(const char *s, ident_loss *loss);
+
+double ident_pair(const ident_data *d, int c, const double *meas, const double *weight, int nmodes,
+                  const double *freq, const flex_family *family, ident_loss loss, double scale,
+                  double unpaired, int *mode_of);
+
+/* ---------------------------------------------------------------- residuals */
+
+/* The outcome of one peak at a parameter point. */
+typedef struct {
+    double predicted;    /* frequency of the paired model mode, in the peak's unit; 0 unpaired */
+    int mode;            /* 1-based model mode, 0 if unpaired (or ignored) */
+    flex_family family;  /* family of the paired mode */
+    double rel;          /* (predicted - measured) / measured; 0 if unpaired */
+} ident_residual;
+
+typedef struct {
+    double cost;         /* the objective: paired costs + unpaired penalties */
+    double rms;          /* RMS relative residual over the paired peaks (NAN if none) */
+    int paired, unpaired, ignored;
+    int evaluations;     /* model evaluations (configurations x points) */
+} ident_summary;
+
+/* Residuals of every peak (res[npeaks], may be NULL) with the arm's current parameters, default
+ * loss and unpaired cost. IDENT_EMODEL with a message when the model fails somewhere. */
+ident_status ident_residuals(const flex_arm *arm, const ident_data *d, ident_residual *res,
+                             ident_summary *sum, char *msg);
+
+/* ---------------------------------------------------------------- the fit */
+
+/* A fit: the arm with its initial values, the data, which parameters are free and how to
+ * search; after ident_fit_run the optimum, its statistics and a diagnosis. */
+typedef struct ident_fit_s ident_fit;
+
+/* Copies the arm (its current values are the initial point); the data must outlive the fit.
+ * NULL on allocation failure or a data set whose joints differ from the arm's. */
+ident_fit *ident_fit_new(const flex_arm *arm, const ident_data *d);
+void ident_fit_free(ident_fit *f);
+const char *ident_fit_errmsg(const ident_fit *f);
+
+/* Free a named parameter, with default bounds from its initial value v: [v/20, 20 v] on a log
+ * scale for v > 0, [0, 1] linear for v = 0. IDENT_ENAME unknown, IDENT_EVALUE given twice,
+ * IDENT_ELIMIT beyond IDENT_MAX_FREE. */
+ident_status ident_fit_add_free(ident_fit *f, const char *name);
+/* Bounds of a free parameter; a positive lower bound means a log-scale search. Both ends must
+ * make a physical arm (IDENT_EVALUE otherwise, with the model's reason). */
+ident_status ident_fit_set_bounds(ident_fit *f, const char *name, double lower, double upper);
+
+/* Search settings (defaults in brackets). */
+ident_status ident_fit_set_algorithm(ident_fit *f, const char *name);   /* [bobyqa] */
+ident_status ident_fit_set_starts(ident_fit *f, int starts);            /* local searches [1] */
+ident_status ident_fit_set_seed(ident_fit *f, unsigned long seed);      /* [1] */
+ident_status ident_fit_set_threads(ident_fit *f, int threads);          /* [0: one per core] */
+ident_status ident_fit_set_maxeval(ident_fit *f, int maxeval);          /* per search [2000] */
+ident_status ident_fit_set_loss(ident_fit *f, ident_loss loss, double scale);   /* [l2, 0.05] */
+/* Cost of an unpaired peak, in squared weighted relative residual [NAN: that of a 100%
+ * residual under the loss]. */
+ident_status ident_fit_set_unpaired_cost(ident_fit *f, double cost);
+/* Called after each finished start (under a lock, from any worker thread). */
+ident_status ident_fit_set_progress(ident_fit *f, void (*progress)(void *ctx, int done, int total, double best),
+                                    void *ctx);
+/* Polled by the workers; a nonzero return stops every search, which then reports its best
+ * point (ident_fit_summary's stopped). */
+ident_status ident_fit_set_cancel(ident_fit *f, int (*cancel)(void *ctx), void *ctx);
+
+/* The settings as they stand: algorithm name, starts, seed. */
+const char *ident_fit_get_algorithm(const ident_fit *f);
+int ident_fit_get_starts(const ident_fit *f);
+unsigned long ident_fit_get_seed(const ident_fit *f);
+
+/* Algorithm i's name and a line of help (NULL past the last); whether a name is known. */
+const char *ident_algorithm(int i, const char **help);
+int ident_algorithm_known(const char *name);
+
+/* Cost at free-parameter values (natural units, nfree) and, if grad is given, its gradient at
+ * the current pairing from the analytic eigenvalue sensitivities (for tests and gradient
+ * methods). IDENT_EVALUE when the values make no physical arm. */
+ident_status ident_fit_cost(ident_fit *f, const double *values, double *cost, double *grad);
+
+/* Run: the same settings and seed give the same answer whatever the threads. */
+ident_status ident_fit_run(ident_fit *f);
+
+/* ---------------------------------------------------------------- results */
+
+/* A free parameter. */
+typedef struct {
+    const char *name;
+    int index;           /* in the arm */
+    double initial, lower, upper;
+    int log_scale;
+    double value;        /* at the optimum (initial before a run) */
+    double se;           /* standard error, NAN when not determined */
+} ident_param;
+
+typedef struct {
+    ident_summary before, after;   /* at the initial values and at the optimum */
+    int evaluations;                /* model evaluations of the search (configurations x points) */
+    int objective_calls;
+    int starts;
+    int stopped;                    /* cancelled: the best point found before */
+    int nlopt_status;               /* of the best search (NLopt's nlopt_result) */
+    int best_start;                 /* 0 = the initial point */
+    int rank;                       /* singular values above 1e-6 of the largest */
+    int dof;                        /* paired peaks - free parameters */
+} ident_fit_summary;
+
+int ident_fit_nfree(const ident_fit *f);
+ident_status ident_fit_param(const ident_fit *f, int j, ident_param *out);
+ident_status ident_fit_get_summary(const ident_fit *f, ident_fit_summary *out);
+/* The arm at the optimum (at the initial values before a run); owned by the fit. */
+const flex_arm *ident_fit_arm(const ident_fit *f);
+/* Residuals per peak (ident_data_npeaks entries) before and after the fit; NULL before a run. */
+const ident_residual *ident_fit_residuals(const ident_fit *f, int after);
+/* Correlations (nfree x nfree; NAN where not determined), singular values (nfree) of the
+ * weighted sensitivity matrix d(residual)/d(ln p) and its right singular vectors (columns,
+ * nfree x nfree). NULL before a run. */
+const double *ident_fit_correlations(const ident_fit *f);
+const double *ident_fit_singular_values(const ident_fit *f);
+const double *ident_fit_singular_vectors(const ident_fit *f);
+
+/* ---------------------------------------------------------------- diagnosis */
+
+/* What the fit's result says about itself, as data; the caller words it. */
+typedef enum {
+    IDENT_DIAG_STOPPED,        /* cancelled: best point found before the stop */
+    IDENT_DIAG_NLOPT,          /* the best search ended in an NLopt failure (value: status) */
+    IDENT_DIAG_UNPAIRED,       /* count peaks could not be paired */
+    IDENT_DIAG_NO_DOF,         /* no more paired peaks than free parameters */
+    IDENT_DIAG_COMBINATION,    /* the data (hardly, value > 1e-6) determine the combination vec
+                                  (singular value ratio in value) */
+    IDENT_DIAG_CORRELATED,     /* param[0] and param[1] correlate (value) beyond 0.95 */
+    IDENT_DIAG_AT_BOUND        /* param[0] at its lower (count 0) or upper (count 1) bound */
+} ident_diag_kind;
+
+typedef struct {
+    ident_diag_kind kind;
+    int param[2];                  /* free-parameter numbers (0..nfree-1), -1 if none */
+    int count;
+    double value;
+    double vec[IDENT_MAX_FREE];    /* a direction in ln-scaled parameters (COMBINATION) */
+} ident_diag;
+
+int ident_fit_ndiag(const ident_fit *f);
+ident_status ident_fit_diag(const ident_fit *f, int i, ident_diag *out);
+
+/* ---------------------------------------------------------------- measured sweeps and peaks */
+
+/* A measured swept-sine response. */
+typedef struct {
+    int n;
+    double *freq;        /* strictly increasing, > 0, in `unit` */
+    double *mag;         /* linear magnitude >= 0 */
+    double *phase;       /* degrees, or NULL */
+    ident_unit unit;
+} ident_sweep;
+
+/* n points (freq, mag, and phase when with_phase), zeroed; NULL on allocation failure. */
+ident_sweep *ident_sweep_new(int n, int with_phase);
+void ident_sweep_free(ident_sweep *s);
+
+typedef struct {
+    double freq;         /* refined beyond the grid: a parabola in (ln f, dB) through the top */
+    double mag;          /* linear magnitude at the refined top */
+    double prominence;   /* dB above the higher of the two saddles to higher ground */
+    double zeta;         /* half-power damping estimate (f2 - f1) / (2 f), NAN if not bracketed */
+    int index;           /* grid point of the maximum */
+} ident_found_peak;
+
+/* Peaks with prominence >= min_prominence_db, ascending in frequency, into out[max]; their
+ * number into *count. Noise makes local maxima of small prominence, which the threshold ignores. */
+ident_status ident_find_peaks(const ident_sweep *s, double min_prominence_db, ident_found_peak *out,
+                              int max, int *count);
+
+/* ---------------------------------------------------------------- responses of the model */
+
+/* Output row for `name` at the workspace's last evaluation: a coordinate (condensed ones
+ * included) or a body motion BODY.t|r|x|y|z (displacement along the tangential, radial or a
+ * base axis) or BODY.at|ar|ax|ay|az (accelerations, *accel = 1). IDENT_ENAME with a message
+ * listing the valid names. */
+ident_status ident_output_row(const flex_ws *ws, const char *name, double *row, int *accel, char *msg);
+
+/* Response of output `name` to a torque on joint `joint` (1-based) at frequencies w[nw] (model
+ * units) with modal damping zeta: linear magnitude and phase in degrees (wrapped to
+ * (-180, 180]). The workspace must hold an evaluation with FLEX_WANT_SHAPES. IDENT_EVALUE with
+ * a message for an output the input does not excite (decoupled families) or a frequency the
+ * model refuses. */
+ident_status ident_response(const flex_ws *ws, int joint, const char *name, double zeta, int nw,
+                            const double *w, double *mag, double *phase_deg, char *msg);
+
+/* Logarithmic grid of n >= 2 points from w0 to w1 (0 < w0 < w1). */
+void ident_log_grid(double w0, double w1, int n, double *w);
+/* Default band around the flexible modes of the last evaluation: a tenth of the lowest to twice
+ * the highest (0.1 to 10 if there are none). */
+void ident_default_band(const flex_ws *ws, double *w0, double *w1);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
