@@ -1,5 +1,5 @@
 /* cmd_bode.c: `flexid bode`: the frequency response from a joint torque to coordinates or body
- * motions (interface.md; model-notes section 7; the paper's figures 5-8), as a table, CSV or a
+ * motions (docs/cli.md; docs/model.md, "Frequency response"; the paper's figures 5-8), as a table, CSV or a
  * Bode plot with several outputs overlaid and optionally a measured sweep on top. */
 #include "cli.h"
 #include "commands.h"

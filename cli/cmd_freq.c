@@ -1,6 +1,6 @@
-/* cmd_freq.c: `flexid freq` (natural frequencies and families at configurations, interface.md)
+/* cmd_freq.c: `flexid freq` (natural frequencies and families at configurations, docs/cli.md)
  * and `flexid sweep` (the same along an ordered sweep, with track ids that follow each mode's
- * shape across crossings, model-notes section 5). */
+ * shape across crossings, docs/model.md, "Frequencies and families"). */
 #include "cli.h"
 #include "commands.h"
 #include "plot.h"

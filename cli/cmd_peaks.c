@@ -1,4 +1,4 @@
-/* cmd_peaks.c: `flexid peaks`: resonance peaks of a measured sweep (interface.md), printed as
+/* cmd_peaks.c: `flexid peaks`: resonance peaks of a measured sweep (docs/cli.md), printed as
  * measured-peaks rows, so that `flexid peaks sweep.csv ... | flexid fit -` calibrates the arm. */
 #include "cli.h"
 #include "commands.h"

@@ -1,5 +1,5 @@
 /* commands.h: the flexid subcommands; each takes its own argv (argv[0] = command name) and
- * returns the exit status of interface.md. */
+ * returns the exit status of docs/cli.md. */
 #ifndef COMMANDS_H
 #define COMMANDS_H
 

@@ -1,5 +1,5 @@
 /* output.h: output files written completely or not at all: a temporary file in the target's
- * directory, renamed over the target only when everything was written (interface.md). */
+ * directory, renamed over the target only when everything was written (docs/cli.md). */
 #ifndef CLI_OUTPUT_H
 #define CLI_OUTPUT_H
 

@@ -1,4 +1,4 @@
-/* frf.c: frequency responses by modal superposition (model-notes section 7): output rows for
+/* frf.c: frequency responses by modal superposition (docs/model.md, "Frequency response"): output rows for
  * coordinates (condensed ones included: the full-coordinate shapes carry the condensation map)
  * and body motions, and the receptance with modal damping. Uses only the public interface. */
 #include "flex.h"

@@ -1,4 +1,4 @@
-/* track.c: mode tracking along a sweep (model-notes section 5): modes are matched to those of
+/* track.c: mode tracking along a sweep (docs/model.md, "Frequencies and families"): modes are matched to those of
  * the previous configuration by shape (mass-weighted MAC) with an optimal assignment
  * (flex_assign), not by their rank in frequency. */
 #include "flex.h"

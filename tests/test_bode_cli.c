@@ -1,7 +1,7 @@
 /* test_bode_cli.c: black-box tests of the frequency-response commands of flexid (bode, peaks,
  * simulate --sweep, and the --plot of bode, sweep, map and fit): they run the real binary
- * ($FLEXID, default build/flexid, from the repository root) against docs/interface.md, the help
- * texts, and closed forms of model-notes section 7 (the rigid double integrator at low frequency).
+ * ($FLEXID, default build/flexid, from the repository root) against the interface (docs/cli.md), the help
+ * texts, and closed forms of docs/model.md, "Frequency response" (the rigid double integrator at low frequency).
  *
  *  - bode_csv_grid: header, log grid (default: a tenth of the lowest to twice the highest flexible
  *    frequency, 1000 points; --from/--to/--points; --unit hz), finite numbers; at low frequency

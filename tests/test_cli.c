@@ -1,5 +1,5 @@
 /* Black-box tests of the flexid command line: they run the real binary ($FLEXID, default
- * build/flexid, from the repository root) against docs/interface.md, docs/arm-format.md and
+ * build/flexid, from the repository root) against the interface (docs/cli.md), docs/arm-format.md and
  * the validated numbers of the model notes (sections 5, 6 and 8) and closed forms. */
 #ifndef _POSIX_C_SOURCE
 #define _POSIX_C_SOURCE 200809L
@@ -145,7 +145,7 @@ static void csv_parse_plain(struct csv *c, const char *text)
     }
 }
 
-/* The header starts with these columns (more may follow, interface.md allows columns at the end). */
+/* The header starts with these columns (more may follow, the interface allows columns at the end). */
 static int header_starts(const struct csv *c, const char *const *cols)
 {
     if (c->n == 0)
@@ -716,7 +716,7 @@ static void test_configs_file(void **state)
     (void)state;
     static const char text[] =
         "config,theta1_deg,theta2_deg,theta3_deg\n"
-        "# model-notes section 5 rows, deliberately not in table order\n"
+        "# docs/model.md table rows, deliberately not in table order\n"
         "c45,0,45,90\n"
         "c90,0,90,0\n"
         "# a comment between rows\n"

@@ -1,5 +1,5 @@
 /* Black-box tests of `flexid fit` and `flexid simulate`: they run the real binary ($FLEXID,
- * default build/flexid, from the repository root) against shared/docs/interface.md,
+ * default build/flexid, from the repository root) against the interface (docs/cli.md),
  * docs/fit-format.md, datasets/README.md and the model notes (section 6: Table 3 fit). */
 #ifndef _POSIX_C_SOURCE
 #define _POSIX_C_SOURCE 200809L

@@ -1,6 +1,6 @@
 /* test_frf.c: tests of the frequency response of model/ (flex_output_coord, flex_output_body,
  * flex_body_directions, flex_frf) through flex.h only, written from the header and section 7 of
- * ../shared/docs/model-notes.md, not from the implementation.
+ * the model notes (now docs/model.md), not from the implementation.
  *
  * Each test reaches the answer by a route of its own:
  *  - modal_sum_equals_direct_solve: (Kc - w^2 Ma + i w C) x = T^T b solved with LAPACKE_zgesv,

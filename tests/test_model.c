@@ -1,5 +1,5 @@
 /* test_model.c: tests of model/ through flex.h only, written from the header, the model notes
- * (../shared/docs/model-notes.md), docs/arm-format.md and the paper, not from the implementation.
+ * (the model notes, now docs/model.md), docs/arm-format.md and the paper, not from the implementation.
  *
  * Each test reaches the answer by a route of its own:
  *  - reference_structure: the coordinate and parameter names of notes 2 and arm-format.md.
