@@ -6,7 +6,6 @@
 #include "output.h"
 
 #include <math.h>
-#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -40,25 +39,6 @@ typedef struct {
     int argc;
     char **argv;
 } sweep_args;
-
-/* The seeded pseudo-random numbers of the synthetic data (splitmix64): the same seed gives the
- * same file on every platform. */
-static uint64_t rng_next(uint64_t *state)
-{
-    uint64_t z = (*state += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    return z ^ (z >> 31);
-}
-
-static double rng_uniform(uint64_t *state) { return (double)(rng_next(state) >> 11) / 9007199254740992.0; }
-
-/* Standard normal (Box-Muller; one of the pair). */
-static double rng_normal(uint64_t *state)
-{
-    double u = rng_uniform(state), v = rng_uniform(state);
-    return sqrt(-2 * log(1 - u)) * cos(2 * FLEX_PI * v);
-}
 
 /* "# command: flexid simulate ..." so the file says how to make it again; without --out, so
  * that the same seed gives the same bytes wherever the file goes. */
@@ -114,7 +94,7 @@ static int write_sweep(FILE *fp, const flex_arm *arm, flex_ws *ws, const cli_mod
         free(w);
         return cli_error("--output %s", err);
     }
-    uint64_t state = seed;
+    ident_sim_noise(n, mag, ph, noise, seed);
     print_provenance(fp, "swept-sine response", sa->argc, sa->argv, arm);
     fprintf(fp, "# at=%s lock=%s input=%s output=%s zeta=%g noise=%g seed=%llu unit=%s\n# natural frequencies:",
             o->at, o->lock ? o->lock : "none", sa->input, sa->output, sa->zeta, noise, seed, ident_unit_name(o->unit));
@@ -123,11 +103,7 @@ static int write_sweep(FILE *fp, const flex_arm *arm, flex_ws *ws, const cli_mod
     for (int m = 0; m < flex_nmodes(ws); m++)
         if (freq[m] > 0) fprintf(fp, " %.8g%c", freq[m] * unit, (char)family[m]);
     fprintf(fp, "\nfreq,magnitude,phase_deg\n");
-    for (int k = 0; k < n; k++) {
-        double m = mag[k] * fabs(1 + noise * rng_normal(&state));
-        double p = ph[k] + noise * rng_normal(&state) * (180 / 3.14159265358979323846);
-        fprintf(fp, "%.10g,%.10g,%.6g\n", w[k] * unit, m, p);
-    }
+    for (int k = 0; k < n; k++) fprintf(fp, "%.10g,%.10g,%.6g\n", w[k] * unit, mag[k], ph[k]);
     free(w);
     return EXIT_OK;
 }
@@ -151,8 +127,9 @@ static int simulate_option(void *ctx, int id, const char *arg)
         if (*end || !*arg || arg[0] == '-') return cli_error("--seed %s: a non-negative integer", arg);
         return 0;
     case OPT_NOISE:
-        if (fio_parse_double(arg, &a->noise) || a->noise < 0 || a->noise >= 0.5)
-            return cli_error("--noise %s: a relative standard deviation from 0 to 0.5", arg);
+        /* beyond 0.1 a peak could come out at a negative frequency */
+        if (fio_parse_double(arg, &a->noise) || a->noise < 0 || a->noise > 0.1)
+            return cli_error("--noise %s: a relative standard deviation from 0 to 0.1", arg);
         return 0;
     case OPT_FAMILY:
         if (strcmp(arg, "t") && strcmp(arg, "r") && strcmp(arg, "tr") && strcmp(arg, "rt"))
@@ -235,32 +212,25 @@ int cmd_simulate(int argc, char **argv)
     char lockcol[3 * FLEX_MAX_JOINTS + 1];
     fio_format_locks(locks, nj, lockcol, sizeof lockcol);
 
-    uint64_t state = seed;
+    ident_sim *sim = ident_sim_new(arm, seed, noise, families, locks);
+    if (!sim) { rc = cli_error("out of memory"); goto finish; }
     for (long i = 0; i < nconf && rc == EXIT_OK; i++) {
-        double deg[FLEX_MAX_JOINTS], th[FLEX_MAX_JOINTS];
-        for (int j = 0; j < nj; j++) {
-            double span = j == 0 ? 180 : 150;
-            deg[j] = (double)(long)((rng_uniform(&state) * 2 - 1) * span * 1e4) / 1e4;
-            th[j] = cli_rad(deg[j]);
-        }
-        if (flex_eval(ws, th, 0) != FLEX_OK) {
-            rc = cli_fail(EXIT_COMPUTE, "configuration %ld: %s", i + 1, flex_ws_errmsg(ws));
+        double deg[FLEX_MAX_JOINTS];
+        ident_peak pk[FLEX_MAX_COORDS];
+        int np;
+        if (ident_sim_next(sim, deg, pk, &np) != IDENT_OK) {
+            rc = cli_fail(EXIT_COMPUTE, "configuration %ld: %s", i + 1, ident_sim_errmsg(sim));
             break;
         }
-        const double *freq = flex_freqs(ws);
-        const flex_family *family = flex_families(ws);
-        for (int m = 0; m < flex_nmodes(ws); m++) {
-            double f = freq[m];
-            char fam = (char)family[m];
-            if (f <= 0 || !strchr(families, fam)) continue;
-            double meas = f * (1 + noise * rng_normal(&state));
+        for (int k = 0; k < np; k++) {
             fprintf(fp, "s%ld", i + 1);
             for (int j = 0; j < nj; j++) fprintf(fp, ",%.4f", deg[j]);
-            fprintf(fp, ",%c,%.10g,", fam, meas);
-            if (noise > 0) fprintf(fp, "%.6g", noise * meas);
+            fprintf(fp, ",%c,%.10g,", pk[k].family, pk[k].freq);
+            if (noise > 0) fprintf(fp, "%.6g", pk[k].sigma);
             fprintf(fp, ",%s\n", lockcol);
         }
     }
+    ident_sim_free(sim);
 finish:
     if (out_path) {
         if (rc == EXIT_OK && cli_out_commit(&out, err, sizeof err)) rc = cli_error("%s", err);

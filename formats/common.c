@@ -1,11 +1,12 @@
 /* common.c: what the readers and writers of every format share: status texts, numbers, lock
  * lists, quoted CSV fields, the angle columns of a header. */
-#include "fio.h"
+#include "formats_impl.h"
 #include "csvread.h"
 
 #include <csv.h>
 #include <errno.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -20,6 +21,17 @@ const char *fio_strerror(fio_status st)
     case FIO_ELIMIT: return "beyond a limit of the format";
     }
     return "unknown status";
+}
+
+fio_status fio_at(char *msg, fio_status st, const char *where, int line, const char *fmt, ...)
+{
+    if (!msg) return st;
+    int k = line > 0 ? snprintf(msg, FIO_ERRLEN, "%s:%d: ", where, line) : snprintf(msg, FIO_ERRLEN, "%s: ", where);
+    va_list ap;
+    va_start(ap, fmt);
+    if (k >= 0 && k < FIO_ERRLEN) vsnprintf(msg + k, (size_t)(FIO_ERRLEN - k), fmt, ap);
+    va_end(ap);
+    return st;
 }
 
 fio_status fio_parse_double(const char *s, double *v)

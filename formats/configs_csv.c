@@ -2,7 +2,7 @@
  * an optional lock column, streamed row by row. Standard input is kept in a temporary file so
  * that a list can be checked completely before any output, then read again; messages still
  * name it <stdin>. */
-#include "fio.h"
+#include "formats_impl.h"
 #include "csvread.h"
 
 #include <stdio.h>
@@ -22,17 +22,14 @@ static fio_status read_header(fio_configs *c, char *msg)
     int got = csvr_next(c->in);
     const char *p = csvr_path(c->in);
     if (got < 0) { if (msg) snprintf(msg, FIO_ERRLEN, "%s", csvr_error(c->in)); return FIO_ESYNTAX; }
-    if (got == 0) { if (msg) snprintf(msg, FIO_ERRLEN, "%s: empty file (expected a header line)", p); return FIO_ESYNTAX; }
+    if (got == 0) return fio_at(msg, FIO_ESYNTAX, p, 0, "empty file (expected a header line)");
     c->ncols = csvr_nfields(c->in);
     c->cid = csvr_column(c->in, "config");
     c->clock = csvr_column(c->in, "lock");
     int missing = csvr_angle_columns(c->in, c->njoints, c->col), line = csvr_line(c->in);
-    if (csvr_duplicate(c->in)) {
-        if (msg) snprintf(msg, FIO_ERRLEN, "%s:%d: column %.60s given twice", p, line, csvr_duplicate(c->in));
-        return FIO_ESYNTAX;
-    }
-    if (missing) { if (msg) snprintf(msg, FIO_ERRLEN, "%s:%d: missing column theta%d_deg", p, line, missing); return FIO_ESYNTAX; }
-    if (c->cid < 0) { if (msg) snprintf(msg, FIO_ERRLEN, "%s:%d: missing column config", p, line); return FIO_ESYNTAX; }
+    if (csvr_duplicate(c->in)) return fio_at(msg, FIO_ESYNTAX, p, line, "column %.60s given twice", csvr_duplicate(c->in));
+    if (missing) return fio_at(msg, FIO_ESYNTAX, p, line, "missing column theta%d_deg", missing);
+    if (c->cid < 0) return fio_at(msg, FIO_ESYNTAX, p, line, "missing column config");
     return FIO_OK;
 }
 
@@ -101,23 +98,16 @@ int fio_configs_next(fio_configs *c, const char **id, double *deg, unsigned *loc
     if (got < 0) { if (msg) snprintf(msg, FIO_ERRLEN, "%s", csvr_error(in)); return FIO_ESYNTAX; }
     if (got == 0) return 0;
     int line = csvr_line(in);
-    if (csvr_nfields(in) != c->ncols) {
-        if (msg) snprintf(msg, FIO_ERRLEN, "%s:%d: %d fields, the header has %d", p, line, csvr_nfields(in), c->ncols);
-        return FIO_ESYNTAX;
-    }
+    if (csvr_nfields(in) != c->ncols)
+        return fio_at(msg, FIO_ESYNTAX, p, line, "%d fields, the header has %d", csvr_nfields(in), c->ncols);
     *id = csvr_field(in, c->cid);
-    if (!**id) { if (msg) snprintf(msg, FIO_ERRLEN, "%s:%d: empty config id", p, line); return FIO_ESYNTAX; }
+    if (!**id) { return fio_at(msg, FIO_ESYNTAX, p, line, "empty config id"); }
     for (int j = 0; j < c->njoints; j++)
-        if (fio_parse_double(csvr_field(in, c->col[j]), &deg[j])) {
-            if (msg)
-                snprintf(msg, FIO_ERRLEN, "%s:%d: theta%d_deg \"%.40s\" is not a finite number", p, line, j + 1,
-                         csvr_field(in, c->col[j]));
-            return FIO_ESYNTAX;
-        }
+        if (fio_parse_double(csvr_field(in, c->col[j]), &deg[j]))
+            return fio_at(msg, FIO_ESYNTAX, p, line, "theta%d_deg \"%.40s\" is not a finite number", j + 1,
+                          csvr_field(in, c->col[j]));
     *locks = 0;
-    if (c->clock >= 0 && fio_parse_locks(csvr_field(in, c->clock), c->njoints, locks, err, sizeof err)) {
-        if (msg) snprintf(msg, FIO_ERRLEN, "%s:%d: lock %s", p, line, err);
-        return FIO_ESYNTAX;
-    }
+    if (c->clock >= 0 && fio_parse_locks(csvr_field(in, c->clock), c->njoints, locks, err, sizeof err))
+        return fio_at(msg, FIO_ESYNTAX, p, line, "lock %s", err);
     return 1;
 }

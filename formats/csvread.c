@@ -1,10 +1,10 @@
 /* csvread.c: a row iterator over libcsv. Lines are fed to the parser one at a time so each row
  * knows the line it starts on, and comment lines can be skipped between rows. */
 #include "csvread.h"
+#include "formats_impl.h"
 
 #include <csv.h>
 #include <errno.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -31,19 +31,11 @@ struct csvr_s {
     char comments[4096];         /* `#` lines before the first row, joined by newlines */
     size_t ncomments;
     int ncomment_lines;          /* leading comment lines seen */
-    char err[4096 + 512];
+    char err[FIO_ERRLEN];
 };
 
-static int fail(csvr *r, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    int k = snprintf(r->err, sizeof r->err, "%s:%d: ", r->path, r->row_start ? r->row_start : r->lineno);
-    if (k < 0) k = 0;
-    vsnprintf(r->err + k, sizeof r->err - (size_t)k, fmt, ap);
-    va_end(ap);
-    return -1;
-}
+/* "FILE:LINE: why" for the row being read (its first line), or the last line read. */
+#define fail(r, ...) (fio_at((r)->err, FIO_ESYNTAX, (r)->path, (r)->row_start ? (r)->row_start : (r)->lineno, __VA_ARGS__), -1)
 
 static void on_field(void *data, size_t len, void *user)
 {

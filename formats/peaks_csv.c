@@ -2,10 +2,9 @@
  * checked, rows of one configuration consistent in angles and locks; the data are built
  * through ident.h, which checks the values once more. A repeated header row (concatenated
  * files) is skipped. */
-#include "fio.h"
+#include "formats_impl.h"
 #include "csvread.h"
 
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -23,17 +22,7 @@ static const char *trim(const char *s, char *buf, size_t len)
 }
 
 /* "FILE:LINE: what" for the current row. */
-static fio_status bad(const csvr *in, char *msg, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static fio_status bad(const csvr *in, char *msg, const char *fmt, ...)
-{
-    if (!msg) return FIO_ESYNTAX;
-    int k = snprintf(msg, FIO_ERRLEN, "%s:%d: ", csvr_path(in), csvr_line(in));
-    va_list ap;
-    va_start(ap, fmt);
-    if (k >= 0 && k < FIO_ERRLEN) vsnprintf(msg + k, (size_t)(FIO_ERRLEN - k), fmt, ap);
-    va_end(ap);
-    return FIO_ESYNTAX;
-}
+#define bad(in, msg, ...) fio_at(msg, FIO_ESYNTAX, csvr_path(in), csvr_line(in), __VA_ARGS__)
 
 /* The header's fields, kept to recognize a repeated header. */
 typedef struct {

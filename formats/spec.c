@@ -1,10 +1,9 @@
 /* spec.c: fit specifications (docs/fit-format.md): the dataset, free parameters, bounds,
  * algorithm, starts and seed of a fit, so that `flexid fit SPEC.fit` reproduces a result;
  * every line checked against the limits the fit itself has. */
-#include "fio.h"
+#include "formats_impl.h"
 
 #include <errno.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -19,17 +18,7 @@ static void resolve(const char *spec_path, const char *p, char *out, size_t len)
     else snprintf(out, len, "%.*s/%s", (int)(slash - spec_path), spec_path, p);
 }
 
-static fio_status bad(char *msg, const char *path, int line, const char *fmt, ...) __attribute__((format(printf, 4, 5)));
-static fio_status bad(char *msg, const char *path, int line, const char *fmt, ...)
-{
-    if (!msg) return FIO_ESYNTAX;
-    int k = snprintf(msg, FIO_ERRLEN, "%s:%d: ", path, line);
-    va_list ap;
-    va_start(ap, fmt);
-    if (k >= 0 && k < FIO_ERRLEN) vsnprintf(msg + k, (size_t)(FIO_ERRLEN - k), fmt, ap);
-    va_end(ap);
-    return FIO_ESYNTAX;
-}
+#define bad(msg, path, line, ...) fio_at(msg, FIO_ESYNTAX, path, line, __VA_ARGS__)
 
 /* One statement (words w[nw]) into s. */
 static fio_status statement(fio_spec *s, const char *path, int lineno, char **w, int nw, char *msg)
@@ -97,8 +86,7 @@ fio_status fio_read_spec(const char *path, fio_spec *s, char *msg)
     s->seed = -1;
     FILE *fp = fopen(path, "rb");
     if (!fp) {
-        if (msg) snprintf(msg, FIO_ERRLEN, "%s: %s", path, strerror(errno));
-        return FIO_EIO;
+        return fio_at(msg, FIO_EIO, path, 0, "%s", strerror(errno));
     }
     char line[MAX_LINE + 1];
     int lineno = 0, c;
@@ -131,14 +119,8 @@ fio_status fio_read_spec(const char *path, fio_spec *s, char *msg)
         if (nw) st = statement(s, path, lineno, w, nw, msg);
         if (c == EOF) break;
     }
-    if (!st && ferror(fp)) {
-        if (msg) snprintf(msg, FIO_ERRLEN, "%s: read error: %s", path, strerror(errno));
-        st = FIO_EIO;
-    }
+    if (!st && ferror(fp)) st = fio_at(msg, FIO_EIO, path, 0, "read error: %s", strerror(errno));
     fclose(fp);
-    if (!st && !s->data[0]) {
-        if (msg) snprintf(msg, FIO_ERRLEN, "%s: no `data` line", path);
-        st = FIO_ESYNTAX;
-    }
+    if (!st && !s->data[0]) st = fio_at(msg, FIO_ESYNTAX, path, 0, "no `data` line");
     return st;
 }

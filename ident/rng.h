@@ -3,6 +3,8 @@
 #ifndef IDENT_RNG_H
 #define IDENT_RNG_H
 
+#include "flex.h"
+
 #include <math.h>
 #include <stdint.h>
 
@@ -24,7 +26,7 @@ static inline double ident_rng_uniform(uint64_t *state)
 static inline double ident_rng_normal(uint64_t *state)
 {
     double u = ident_rng_uniform(state), v = ident_rng_uniform(state);
-    return sqrt(-2 * log(1 - u)) * cos(6.283185307179586 * v);
+    return sqrt(-2 * log(1 - u)) * cos(2 * FLEX_PI * v);
 }
 
 #endif

@@ -299,6 +299,28 @@ typedef struct {
 ident_status ident_find_peaks(const ident_sweep *s, double min_prominence_db, ident_found_peak *out,
                               int max, int *count);
 
+/* ---------------------------------------------------------------- synthetic data */
+
+/* Synthetic measured peaks with known truth, one configuration at a time: random angles (joint
+ * 1 uniform in [-180, 180] deg, the others in [-150, 150] deg, truncated to 1e-4 deg), every
+ * flexible mode of the families in `families` ("t", "r", "tr"), each frequency (model units)
+ * times (1 + noise z), z a standard normal number (seeded, the same on every platform), sigma
+ * noise times the value (0 without noise). noise from 0 to 0.1: a normal number's magnitude
+ * stays below 8.6 here, so every frequency stays positive. */
+typedef struct ident_sim_s ident_sim;
+
+ident_sim *ident_sim_new(const flex_arm *arm, unsigned long long seed, double noise, const char *families,
+                         unsigned locks);   /* NULL on a bad setting or allocation failure */
+void ident_sim_free(ident_sim *s);
+const char *ident_sim_errmsg(const ident_sim *s);
+/* The next configuration: its angles (deg[njoints]) and its peaks (peaks[FLEX_MAX_COORDS],
+ * *npeaks of them, in ascending frequency). IDENT_EMODEL with a message when the model fails. */
+ident_status ident_sim_next(ident_sim *s, double *deg, ident_peak *peaks, int *npeaks);
+
+/* Noise on a computed response, as a measurement adds it: magnitude times |1 + noise z|,
+ * phase plus noise z radians (two normal numbers per point, seeded). */
+void ident_sim_noise(int n, double *mag, double *phase_deg, double noise, unsigned long long seed);
+
 /* ---------------------------------------------------------------- responses of the model */
 
 /* Output row for `name` at the workspace's last evaluation: a coordinate (condensed ones
