@@ -1,5 +1,5 @@
 /* cmd_freq.c: `flexid freq` (natural frequencies and families at configurations, docs/cli.md)
- * and `flexid sweep` (the same along an ordered sweep, with track ids that follow each mode's
+ * and `flexid sweep` (the same along an ordered path of configurations, with track ids that follow each mode's
  * shape across crossings, docs/model.md, "Frequencies and families"). */
 #include "cli.h"
 #include "commands.h"
@@ -48,7 +48,7 @@ typedef struct {
     const cli_model_opts *o;
     flex_arm *arm;
     flex_ws *ws;
-    flex_tracker *tracker;       /* sweep only */
+    flex_tracker *tracker;       /* `sweep` only */
     unsigned base_locks;
     double unit;
     int njoints, rows;
@@ -83,8 +83,8 @@ static int keep_mode(freq_run *r, double f, int id, char fam)
     return 0;
 }
 
-/* The sweep as a picture: one line per track id, coloured by its family. */
-static int plot_sweep(const freq_run *r, const char *path, const char *xlabel, char *err, size_t errlen)
+/* The path of configurations as a picture: one line per track id, coloured by its family. */
+static int plot_path(const freq_run *r, const char *path, const char *xlabel, char *err, size_t errlen)
 {
     int maxid = 0, rc = -1;
     for (int i = 0; i < r->nkept; i++) maxid = r->kid[i] > maxid ? r->kid[i] : maxid;
@@ -92,7 +92,7 @@ static int plot_sweep(const freq_run *r, const char *path, const char *xlabel, c
     double *xs = malloc((size_t)r->nkept * sizeof *xs), *fs = malloc((size_t)r->nkept * sizeof *fs);
     if (!series || !xs || !fs) { snprintf(err, errlen, "out of memory"); goto done; }
     int off = 0, ns = 0, labelled_t = 0, labelled_r = 0;
-    for (int id = 1; id <= maxid; id++) {   /* points of one track, in sweep order */
+    for (int id = 1; id <= maxid; id++) {   /* points of one track, in path order */
         int n = 0, nt = 0;
         for (int i = 0; i < r->nkept; i++)
             if (r->kid[i] == id) {
@@ -199,11 +199,11 @@ static int run_configs_file(freq_run *r)
 
 typedef struct {
     const char *from, *to, *steps, *plot;
-} sweep_args;
+} path_args;
 
-static int sweep_option(void *ctx, int id, const char *arg)
+static int path_option(void *ctx, int id, const char *arg)
 {
-    sweep_args *a = ctx;
+    path_args *a = ctx;
     char err[512];
     switch (id) {
     case OPT_FROM: a->from = arg; return 0;
@@ -217,9 +217,9 @@ static int sweep_option(void *ctx, int id, const char *arg)
     return EXIT_USAGE;
 }
 
-static int freq_main(int argc, char **argv, int sweep)
+static int freq_main(int argc, char **argv, int path)
 {
-    static const struct option sweep_options[] = {
+    static const struct option path_options[] = {
         { "from", required_argument, NULL, OPT_FROM },
         { "to", required_argument, NULL, OPT_TO },
         { "steps", required_argument, NULL, OPT_STEPS },
@@ -227,17 +227,17 @@ static int freq_main(int argc, char **argv, int sweep)
         { NULL, 0, NULL, 0 }
     };
     const cli_command cmd = {
-        sweep ? "sweep" : "freq", sweep ? sweep_usage : freq_usage,
-        CO_ARM | CO_SET | CO_CONFIGS | CO_LOCK | CO_UNIT | CO_FORMAT | (sweep ? 0 : CO_AT),
-        sweep ? sweep_options : NULL, sweep_option, 0, 0
+        path ? "sweep" : "freq", path ? sweep_usage : freq_usage,
+        CO_ARM | CO_SET | CO_CONFIGS | CO_LOCK | CO_UNIT | CO_FORMAT | (path ? 0 : CO_AT),
+        path ? path_options : NULL, path_option, 0, 0
     };
     cli_model_opts o;
-    sweep_args sa = { 0 };
+    path_args sa = { 0 };
     int first, pr = cli_parse(argc, argv, &cmd, &o, &sa, &first);
     if (pr >= 0) return pr;
     const char *from = sa.from, *to = sa.to, *steps = sa.steps, *plot = sa.plot;
     char err[512];
-    if (sweep) {
+    if (path) {
         int ranged = from || to || steps;
         if (ranged && (!from || !to || !steps)) return cli_error("sweep: --from, --to and --steps go together");
         if (ranged == !!o.configs) return cli_error("sweep: give --configs FILE or --from/--to/--steps");
@@ -256,8 +256,8 @@ static int freq_main(int argc, char **argv, int sweep)
         goto done;
     }
     r.ws = flex_ws_new(r.arm);
-    if (sweep) r.tracker = flex_tracker_new(flex_arm_ncoords(r.arm));
-    if (!r.ws || (sweep && !r.tracker)) { rc = cli_error("out of memory"); goto done; }
+    if (path) r.tracker = flex_tracker_new(flex_arm_ncoords(r.arm));
+    if (!r.ws || (path && !r.tracker)) { rc = cli_error("out of memory"); goto done; }
 
     double a[FLEX_MAX_JOINTS], b[FLEX_MAX_JOINTS];
     long n = 0;
@@ -286,7 +286,7 @@ static int freq_main(int argc, char **argv, int sweep)
             rc = run_config(&r, id, deg, 0);
         }
     }
-    if (rc == EXIT_OK && plot && plot_sweep(&r, plot, xlabel, err, sizeof err)) rc = cli_error("--plot %s", err);
+    if (rc == EXIT_OK && plot && plot_path(&r, plot, xlabel, err, sizeof err)) rc = cli_error("--plot %s", err);
     if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the output failed");
 done:
     free(r.kx);

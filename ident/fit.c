@@ -136,6 +136,7 @@ ident_status ident_fit_set_maxeval(ident_fit *f, int maxeval) { return set_int(f
 ident_status ident_fit_set_seed(ident_fit *f, unsigned long seed)
 {
     if (!f) return IDENT_EINVAL;
+    f->errmsg[0] = '\0';
     f->o.seed = seed;
     return IDENT_OK;
 }
@@ -163,6 +164,7 @@ ident_status ident_fit_set_unpaired_cost(ident_fit *f, double cost)
 ident_status ident_fit_set_progress(ident_fit *f, void (*progress)(void *, int, int, double), void *ctx)
 {
     if (!f) return IDENT_EINVAL;
+    f->errmsg[0] = '\0';
     f->o.progress = progress;
     f->o.progress_ctx = ctx;
     return IDENT_OK;
@@ -171,6 +173,7 @@ ident_status ident_fit_set_progress(ident_fit *f, void (*progress)(void *, int, 
 ident_status ident_fit_set_cancel(ident_fit *f, int (*cancel)(void *), void *ctx)
 {
     if (!f) return IDENT_EINVAL;
+    f->errmsg[0] = '\0';
     f->o.cancel = cancel;
     f->o.cancel_ctx = ctx;
     return IDENT_OK;

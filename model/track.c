@@ -58,6 +58,7 @@ flex_status flex_tracker_copy(flex_tracker *dst, const flex_tracker *src)
 double flex_mac(int n, const double *mass, const double *a, const double *b)
 {
     double ab = 0, aa = 0, bb = 0;
+    if (!mass || !a || !b) return 0;
     for (int j = 0; j < n; j++) {
         double ma = 0, mb = 0;   /* (M a)_j and (M b)_j, M symmetric */
         for (int i = 0; i < n; i++) { ma += mass[i + n * j] * a[i]; mb += mass[i + n * j] * b[i]; }

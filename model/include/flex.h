@@ -262,7 +262,8 @@ flex_status flex_tracker_step(flex_tracker *t, const flex_ws *ws, int *ids);
  * finite entries, nr <= nc <= FLEX_ASSIGN_MAX): col_of[i] is the column of row i. Exact. */
 flex_status flex_assign(int nr, int nc, const double *cost, int *col_of);
 
-/* Modal assurance criterion of shapes a and b (length n) weighted by M (n x n); in [0,1]. */
+/* Modal assurance criterion of shapes a and b (length n) weighted by M (n x n); in [0,1]
+ * (0 for a NULL array or a zero shape). */
 double flex_mac(int n, const double *mass, const double *a, const double *b);
 
 #ifdef __cplusplus
