@@ -34,8 +34,8 @@ DEPFLAGS   := -MMD -MP
 # Debian packages: `deps` what building, running and `make test` need; `deps-ci` the checking
 # tools CI adds (sanitizer runtimes, valgrind, the browser for the report test).
 DEBS       := gcc make libc6-dev pkgconf liblapacke-dev liblapack-dev libblas-dev libcsv-dev \
-              libnlopt-dev libcmocka-dev libplplot17 plplot-driver-cairo python3
-DEBS_CI    := clang libclang-rt-14-dev valgrind python3-numpy
+              libnlopt-dev libcmocka-dev libplplot17 plplot-driver-cairo python3 python3-numpy
+DEBS_CI    := clang libclang-rt-14-dev valgrind
 
 # Flags from pkg-config, expanded only where a recipe uses them (so `make deps` runs before the
 # libraries exist without noise). libcsv ships no .pc file.
