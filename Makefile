@@ -34,7 +34,7 @@ DEPFLAGS   := -MMD -MP
 # Debian packages: `deps` what building, running and `make test` need; `deps-ci` the checking
 # tools CI adds (sanitizer runtimes, valgrind, the browser for the report test).
 DEBS       := gcc make libc6-dev pkgconf liblapacke-dev liblapack-dev libblas-dev libcsv-dev \
-              libnlopt-dev libcmocka-dev libplplot17 plplot-driver-cairo python3 python3-numpy
+              libnlopt-dev libgsl-dev libcmocka-dev libplplot17 plplot-driver-cairo python3 python3-numpy
 DEBS_CI    := clang libclang-rt-14-dev valgrind
 
 # Flags from pkg-config, expanded only where a recipe uses them (so `make deps` runs before the
@@ -48,10 +48,12 @@ LAPACK_LIBS    = $(shell $(PKG_CONFIG) --libs lapacke lapack blas)
 endif
 NLOPT_CFLAGS   = $(shell $(PKG_CONFIG) --cflags nlopt)
 NLOPT_LIBS     = $(shell $(PKG_CONFIG) --libs nlopt)
+GSL_CFLAGS     = $(shell $(PKG_CONFIG) --cflags gsl)
+GSL_LIBS       = $(shell $(PKG_CONFIG) --libs gsl)
 CMOCKA_CFLAGS  = $(shell $(PKG_CONFIG) --cflags cmocka)
 CMOCKA_LIBS    = $(shell $(PKG_CONFIG) --libs cmocka)
 CSV_LIBS       = -lcsv
-LIB_DEPS       = $(LAPACK_LIBS) $(NLOPT_LIBS) $(CSV_LIBS) -lpthread -lm
+LIB_DEPS       = $(LAPACK_LIBS) $(NLOPT_LIBS) $(GSL_LIBS) $(CSV_LIBS) -lpthread -lm
 
 MODEL_INC   := -Imodel/include
 IDENT_INC   := $(MODEL_INC) -Iident/include
@@ -108,7 +110,7 @@ $(BUILD)/model/%.o: model/%.c
 	$(CC) $(MODEL_INC) $(LAPACKE_CFLAGS) $(DEPFLAGS) $(WARN) -fPIC $(CFLAGS) -c $< -o $@
 $(BUILD)/ident/%.o: ident/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(IDENT_INC) $(NLOPT_CFLAGS) $(DEPFLAGS) $(WARN) -fPIC $(CFLAGS) -c $< -o $@
+	$(CC) $(IDENT_INC) $(NLOPT_CFLAGS) $(GSL_CFLAGS) $(DEPFLAGS) $(WARN) -fPIC $(CFLAGS) -c $< -o $@
 $(BUILD)/formats/%.o: formats/%.c
 	@mkdir -p $(dir $@)
 	$(CC) $(FORMATS_INC) $(DEPFLAGS) $(WARN) -fPIC $(CFLAGS) -c $< -o $@

@@ -5,6 +5,7 @@
  * prediction; outputs as CSV and a picture. */
 #include "cli.h"
 #include "commands.h"
+#include "fit_report.h"
 #include "output.h"
 #include "plot.h"
 
@@ -19,31 +20,40 @@ static const char fit_usage[] =
     "usage: flexid fit DATA.csv | SPEC.fit  [--arm FILE] [--set NAME=VALUE]...\n"
     "                  [--free NAME[,NAME...]] [--bound NAME=LOWER:UPPER]... [--starts N]\n"
     "                  [--seed S] [--algo NAME] [--threads N] [--maxeval N] [--unit U]\n"
-    "                  [--cv] [--quiet] [--params-out FILE] [--residuals-out FILE]\n"
+    "                  [--loss l2|soft_l1|huber|cauchy] [--loss-scale S] [--unpaired-cost C]\n"
+    "                  [--cv] [--profile] [--bootstrap N] [--quiet]\n"
+    "                  [--params-out FILE] [--residuals-out FILE] [--plot FILE]\n"
     "\n"
     "Fits the free parameters so that the model's frequencies match measured peaks (CSV\n"
     "config,theta1_deg,theta2_deg,theta3_deg,family,freq[,sigma][,lock][,mode][,unit]; `-` =\n"
-    "stdin; family x ignores a row):\n"
-    "weighted least squares on relative residuals (weights measured/sigma when given), each\n"
-    "peak paired with a distinct model mode of its family; an unpaired peak costs as much as a\n"
-    "100% residual. A SPEC.fit file (docs/fit-format.md) gives the same settings; options\n"
-    "override it.\n"
+    "stdin; family x ignores a row): weighted least squares on relative residuals (weights\n"
+    "measured/sigma when given), each peak paired with a distinct model mode of its family; an\n"
+    "unpaired peak costs as much as a 100% residual. A SPEC.fit file (docs/fit-format.md) gives\n"
+    "the same settings; options override it. The report starts with a verdict: good fit, misfit\n"
+    "beyond the noise, another minimum as good, or parameters not determined.\n"
     "\n"
     "  --free LIST        parameters to fit (default k,kt,m,jtip)\n"
     "  --bound N=LO:HI    bounds (default: [v/20, 20 v] on a log scale for a value v > 0,\n"
     "                     [0, 1] linear for v = 0)\n"
-    "  --starts N         local searches: the initial point, then a seeded Halton sequence\n"
-    "                     over the bounds, run in parallel (default 1)\n"
+    "  --starts N         local searches: the initial point (moved 1% inside when it lies on a\n"
+    "                     bound), then a seeded Halton sequence over the bounds, in parallel;\n"
+    "                     default 8 per free parameter, at least 32; 1 is a single search\n"
     "  --seed S           shift of the Halton sequence (default 1); same seed, same answer\n"
     "  --algo NAME        NLopt algorithm (default bobyqa); --algo help lists them\n"
     "  --threads N        worker threads (default: one per core; does not change the answer)\n"
     "  --maxeval N        objective evaluations per local search (default 2000)\n"
     "  --unit U           unit of the data's frequencies (rows without a unit column) and of\n"
     "                     the report: norm (default), Hz or rad/s\n"
-    "  --cv               also refit leaving out each configuration and predict it\n"
+    "  --loss L           l2 (default) or a robust loss: soft_l1, huber, cauchy\n"
+    "  --loss-scale S     where the robust loss turns, in relative residual (default 0.05)\n"
+    "  --unpaired-cost C  cost of an unpaired peak (default: that of a 100% residual)\n"
+    "  --cv               also refit leaving out each configuration (fresh starts) and predict it\n"
+    "  --profile          profile-likelihood 95% intervals instead of the symmetric ones\n"
+    "  --bootstrap N      N parametric bootstrap refits: the spread the noise alone gives\n"
     "  --quiet            no report on stdout (outputs only)\n"
-    "  --params-out F     CSV name,value,stderr,initial,lower,upper\n"
-    "  --residuals-out F  CSV config,theta*_deg,family,measured,predicted,model_mode,residual_rel\n"
+    "  --params-out F     CSV name,value,stderr,initial,lower,upper,ci_low,ci_high\n"
+    "  --residuals-out F  CSV config,theta*_deg,family,measured,predicted,model_mode,residual_rel,\n"
+    "                     mode_label,z,flag,test,sigma (flag: ignored, unpaired or outlier)\n"
     "  --plot F.svg|F.png predicted against measured, and the residuals per configuration,\n"
     "                     before and after the fit\n"
     "\n"
@@ -51,15 +61,18 @@ static const char fit_usage[] =
     "reports the best point found so far.\n";
 
 enum { OPT_FREE = 2300, OPT_BOUND, OPT_STARTS, OPT_SEED, OPT_ALGO, OPT_THREADS, OPT_MAXEVAL,
-       OPT_CV, OPT_QUIET, OPT_PARAMS_OUT, OPT_RESID_OUT, OPT_PLOT };
+       OPT_CV, OPT_QUIET, OPT_PARAMS_OUT, OPT_RESID_OUT, OPT_PLOT, OPT_LOSS, OPT_LOSS_SCALE, OPT_UNPAIRED,
+       OPT_PROFILE, OPT_BOOTSTRAP };
 
 typedef struct {
     const char *free_list, *algo, *params_out, *resid_out, *plot;
     const char *bounds[IDENT_MAX_FREE * 2];
-    int nbounds, cv, quiet, threads;
-    long starts, maxeval;
+    int nbounds, cv, quiet, threads, profile;
+    long starts, maxeval, bootstrap;
     long long seed;
     int algo_help;
+    ident_loss loss;
+    double loss_scale, unpaired;
 } fit_args;
 
 /* ---------------------------------------------------------------- search feedback */
@@ -121,196 +134,41 @@ static int fit_option(void *ctx, int id, const char *arg)
         if (plot_check_path(arg, err, sizeof err)) return cli_error("--plot %s", err);
         a->plot = arg;
         return 0;
+    case OPT_LOSS:
+        if (ident_loss_parse(arg, &a->loss)) return cli_error("--loss %s: l2, soft_l1, huber or cauchy", arg);
+        return 0;
+    case OPT_LOSS_SCALE:
+        if (fio_parse_double(arg, &a->loss_scale) || !(a->loss_scale > 0))
+            return cli_error("--loss-scale %s: a positive relative residual", arg);
+        return 0;
+    case OPT_UNPAIRED:
+        if (fio_parse_double(arg, &a->unpaired) || !(a->unpaired >= 0))
+            return cli_error("--unpaired-cost %s: a number >= 0", arg);
+        return 0;
+    case OPT_PROFILE: a->profile = 1; return 0;
+    case OPT_BOOTSTRAP: return cli_parse_long("--bootstrap", arg, 2, 100000, &a->bootstrap);
     }
     return EXIT_USAGE;
-}
-
-/* ---------------------------------------------------------------- report */
-
-/* A frequency of a peak (in its own unit) in the report's unit. */
-static double shown(double f, ident_unit from, const cli_model_opts *m, double omega)
-{
-    return from == m->unit ? f : f / ident_unit_factor(from, omega) * ident_unit_factor(m->unit, omega);
-}
-
-static void print_residual_table(const ident_data *d, const ident_residual *res, const cli_model_opts *m, double omega)
-{
-    int nj = ident_data_njoints(d);
-    printf("%-12s", "config");
-    for (int j = 0; j < nj; j++) printf(" %7s%d", "theta", j + 1);
-    printf("  fam  %10s %10s  mode  %9s\n", "measured", "predicted", "residual");
-    for (int c = 0; c < ident_data_nconfigs(d); c++) {
-        ident_config cf;
-        ident_data_config(d, c, &cf);
-        for (int k = 0; k < cf.npeaks; k++) {
-            const ident_peak *p = ident_data_peak(d, cf.peak[k]);
-            const ident_residual *r = &res[cf.peak[k]];
-            printf("%-12s", cf.id);
-            for (int j = 0; j < nj; j++) printf(" %8.2f", cf.deg[j]);
-            printf("  %-3c  %10.4f ", p->family ? p->family : '-', shown(p->freq, p->unit, m, omega));
-            if (p->family == 'x') printf("%10s  %4s  %9s\n", "-", "-", "ignored");
-            else if (r->mode)
-                printf("%10.4f  %3d%c  %+8.2f%%\n", shown(r->predicted, p->unit, m, omega), r->mode, (char)r->family,
-                       100 * r->rel);
-            else printf("%10s  %4s  %9s\n", "-", "-", "unpaired");
-        }
-    }
-}
-
-/* RMS relative residual of the paired peaks of one config; NAN if none. */
-static double config_rms(const ident_config *cf, const ident_residual *res, int *paired)
-{
-    double s = 0;
-    *paired = 0;
-    for (int k = 0; k < cf->npeaks; k++)
-        if (res[cf->peak[k]].mode) { s += res[cf->peak[k]].rel * res[cf->peak[k]].rel; (*paired)++; }
-    return *paired ? sqrt(s / *paired) : NAN;
-}
-
-static void print_pct(double v)
-{
-    if (isfinite(v)) printf(" %8.2f%%", 100 * v);
-    else printf(" %9s", "n/a");
-}
-
-static void print_summary(const char *what, const ident_summary *s)
-{
-    printf("%s: RMS relative residual ", what);
-    if (isfinite(s->rms)) printf("%.2f%%", 100 * s->rms);
-    else printf("n/a");
-    printf(" over %d paired peaks; %d unpaired", s->paired, s->unpaired);
-    if (s->ignored) printf("; %d ignored", s->ignored);
-    printf("; cost %.6g\n", s->cost);
-}
-
-/* "+0.71 ln k -0.70 ln m": a direction in the scaled parameters */
-static void print_combination(const ident_fit *f, const double *v)
-{
-    for (int j = 0; j < ident_fit_nfree(f); j++) {
-        ident_param p;
-        ident_fit_param(f, j, &p);
-        if (fabs(v[j]) > 0.1) printf(" %+.2f %s%s", v[j], p.value > 0 ? "ln " : "", p.name);
-    }
-}
-
-static const char *param_name(const ident_fit *f, int j)
-{
-    ident_param p;
-    return ident_fit_param(f, j, &p) == IDENT_OK ? p.name : "?";
-}
-
-static void print_diagnosis(const ident_fit *f)
-{
-    printf("\nWarnings\n");
-    int nd = ident_fit_ndiag(f);
-    for (int i = 0; i < nd; i++) {
-        ident_diag g;
-        ident_fit_diag(f, i, &g);
-        switch (g.kind) {
-        case IDENT_DIAG_STOPPED: printf("- interrupted: these are the best parameters found before the stop\n"); break;
-        case IDENT_DIAG_NLOPT:
-            printf("- the best search ended with NLopt's %s: the optimum may be imprecise\n",
-                   nlopt_result_to_string((nlopt_result)(int)g.value));
-            break;
-        case IDENT_DIAG_UNPAIRED:
-            printf("- %d peak%s could not be paired with a model mode\n", g.count, g.count > 1 ? "s" : "");
-            break;
-        case IDENT_DIAG_NO_DOF:
-            printf("- no more paired peaks than free parameters: the fit can match anything, no statistics\n");
-            break;
-        case IDENT_DIAG_COMBINATION:
-            printf("- the data %s the combination", g.value < 1e-6 ? "do not determine" : "hardly determine");
-            print_combination(f, g.vec);
-            printf(" (singular value ratio %.2g): frequencies alone fix only ratios of stiffness to inertia\n", g.value);
-            break;
-        case IDENT_DIAG_CORRELATED:
-            printf("- %s and %s are strongly correlated (%.3f)\n", param_name(f, g.param[0]), param_name(f, g.param[1]),
-                   g.value);
-            break;
-        case IDENT_DIAG_AT_BOUND:
-            printf("- %s is at its %s bound %g\n", param_name(f, g.param[0]), g.count ? "upper" : "lower", g.value);
-            break;
-        }
-    }
-    if (!nd) printf("- none\n");
-}
-
-static void print_report(const ident_fit *f, const ident_data *d, const cli_model_opts *m)
-{
-    ident_fit_summary s;
-    ident_fit_get_summary(f, &s);
-    int nf = ident_fit_nfree(f);
-    double omega = flex_arm_omega(ident_fit_arm(f));
-    const ident_residual *before = ident_fit_residuals(f, 0), *after = ident_fit_residuals(f, 1);
-    printf("flexid fit: %s (%d configurations, %d peaks, frequencies in %s)\n", ident_data_source(d),
-           ident_data_nconfigs(d), ident_data_npeaks(d), ident_unit_name(m->unit));
-    printf("free:");
-    for (int j = 0; j < nf; j++) printf(" %s", param_name(f, j));
-    printf("; algorithm %s, %d start%s, seed %lu\n\n", ident_fit_get_algorithm(f), s.starts, s.starts > 1 ? "s" : "",
-           ident_fit_get_seed(f));
-    printf("Before (initial parameters)\n");
-    print_residual_table(d, before, m, omega);
-    print_summary("before", &s.before);
-    printf("\nAfter (fitted parameters)\n");
-    print_residual_table(d, after, m, omega);
-    print_summary("after", &s.after);
-
-    printf("\nPer configuration (RMS relative residual of the paired peaks)\n%-12s %5s %6s %9s %6s %9s\n",
-           "config", "peaks", "paired", "before", "paired", "after");
-    for (int c = 0; c < ident_data_nconfigs(d); c++) {
-        ident_config cf;
-        ident_data_config(d, c, &cf);
-        int p0, p1;
-        double b = config_rms(&cf, before, &p0), a = config_rms(&cf, after, &p1);
-        printf("%-12s %5d %6d", cf.id, cf.npeaks, p0);
-        print_pct(b);
-        printf(" %6d", p1);
-        print_pct(a);
-        putchar('\n');
-    }
-
-    printf("\nParameters\n%-8s %14s %12s %12s %12s %12s\n", "name", "value", "stderr", "initial", "lower", "upper");
-    for (int j = 0; j < nf; j++) {
-        ident_param p;
-        ident_fit_param(f, j, &p);
-        printf("%-8s %14.8g ", p.name, p.value);
-        if (isfinite(p.se)) printf("%12.4g", p.se);
-        else printf("%12s", "undetermined");
-        printf(" %12.6g %12.6g %12.6g\n", p.initial, p.lower, p.upper);
-    }
-    const double *corr = ident_fit_correlations(f), *sv = ident_fit_singular_values(f);
-    printf("\nCorrelations\n%-8s", "");
-    for (int j = 0; j < nf; j++) printf(" %7s", param_name(f, j));
-    putchar('\n');
-    for (int i = 0; i < nf; i++) {
-        printf("%-8s", param_name(f, i));
-        for (int j = 0; j < nf; j++) {
-            double c = corr[i + nf * j];
-            if (isfinite(c)) printf(" %7.3f", c);
-            else printf(" %7s", "-");
-        }
-        putchar('\n');
-    }
-    printf("\nSingular values of the weighted sensitivity matrix d(residual)/d(ln p):");
-    for (int j = 0; j < nf; j++) printf(" %.4g", sv[j]);
-    if (sv[nf - 1] > 0) printf("  (condition number %.3g)", sv[0] / sv[nf - 1]);
-    printf("\n\nSearch: %d model evaluations in %d objective calls; best from start %d (%s), NLopt: %s\n",
-           s.evaluations, s.objective_calls, s.best_start + 1, s.best_start ? "Halton point" : "initial point",
-           nlopt_result_to_string((nlopt_result)s.nlopt_status));
-    print_diagnosis(f);
 }
 
 /* ---------------------------------------------------------------- outputs */
 
 static void write_params(FILE *fp, const ident_fit *f)
 {
-    fprintf(fp, "name,value,stderr,initial,lower,upper\n");
+    ident_bootstrap_summary b;
+    int boot = ident_fit_bootstrap_summary(f, &b) == IDENT_OK;
+    fprintf(fp, "name,value,stderr,initial,lower,upper,ci_low,ci_high%s\n", boot ? ",boot_sd,boot_low,boot_high" : "");
     for (int j = 0; j < ident_fit_nfree(f); j++) {
         ident_param p;
         ident_fit_param(f, j, &p);
         fprintf(fp, "%s,%.12g,", p.name, p.value);
         if (isfinite(p.se)) fprintf(fp, "%.6g", p.se);
-        fprintf(fp, ",%.12g,%.12g,%.12g\n", p.initial, p.lower, p.upper);
+        fprintf(fp, ",%.12g,%.12g,%.12g,", p.initial, p.lower, p.upper);
+        if (isfinite(p.ci_low)) fprintf(fp, "%.8g", p.ci_low);
+        fputc(',', fp);
+        if (isfinite(p.ci_high)) fprintf(fp, "%.8g", p.ci_high);
+        if (boot) fprintf(fp, ",%.6g,%.8g,%.8g", b.sd[j], b.q025[j], b.q975[j]);
+        fputc('\n', fp);
     }
 }
 
@@ -319,16 +177,29 @@ static void write_residuals(FILE *fp, const ident_data *d, const ident_residual 
     int nj = ident_data_njoints(d);
     fprintf(fp, "config");
     fio_angle_header(fp, nj);
-    fprintf(fp, ",family,measured,predicted,model_mode,residual_rel\n");
+    fprintf(fp, ",family,measured,predicted,model_mode,residual_rel,mode_label,z,flag,test,sigma\n");
     for (int k = 0; k < ident_data_npeaks(d); k++) {
         const ident_peak *p = ident_data_peak(d, k);
+        const ident_residual *r = &res[k];
         ident_config cf;
         ident_data_config(d, ident_data_peak_config(d, k), &cf);
         fio_csv_field(fp, cf.id);
         for (int j = 0; j < nj; j++) fprintf(fp, ",%.10g", cf.deg[j]);
-        fprintf(fp, ",%s,%.10g,", p->family ? (char[2]){ p->family, 0 } : "", shown(p->freq, p->unit, m, omega));
-        if (res[k].mode) fprintf(fp, "%.10g,%d,%.8g\n", shown(res[k].predicted, p->unit, m, omega), res[k].mode, res[k].rel);
-        else fprintf(fp, ",,\n");
+        fprintf(fp, ",%s,%.10g,", p->family ? (char[2]){ p->family, 0 } : "", fit_shown(p->freq, p->unit, m, omega));
+        if (r->mode) {
+            char label[8];
+            fit_mode_label(r, label);
+            fprintf(fp, "%.10g,%d,%.8g,%s,", fit_shown(r->predicted, p->unit, m, omega), r->mode, r->rel, label);
+        } else {
+            fprintf(fp, ",,,,");
+        }
+        if (isfinite(r->z)) fprintf(fp, "%.4g", r->z);
+        fprintf(fp, ",%s,", r->flags & IDENT_PEAK_IGNORED ? "ignored" : r->flags & IDENT_PEAK_UNPAIRED ? "unpaired"
+                           : r->flags & IDENT_PEAK_OUTLIER ? "outlier" : "");
+        fio_csv_field(fp, cf.id);
+        fputc(',', fp);
+        if (p->sigma > 0) fprintf(fp, "%.6g", fit_shown(p->sigma, p->unit, m, omega));
+        fputc('\n', fp);
     }
 }
 
@@ -348,9 +219,9 @@ static int plot_fit(const char *path, const ident_fit *f, const ident_data *d, c
         ident_config cf;
         ident_data_config(d, c, &cf);
         while (cf.peak[pos] != k) pos++;
-        mx[k] = shown(p->freq, p->unit, m, omega);
-        pb[k] = before[k].mode ? shown(before[k].predicted, p->unit, m, omega) : NAN;   /* unpaired: not drawn */
-        pa[k] = after[k].mode ? shown(after[k].predicted, p->unit, m, omega) : NAN;
+        mx[k] = fit_shown(p->freq, p->unit, m, omega);
+        pb[k] = before[k].mode ? fit_shown(before[k].predicted, p->unit, m, omega) : NAN;   /* unpaired: not drawn */
+        pa[k] = after[k].mode ? fit_shown(after[k].predicted, p->unit, m, omega) : NAN;
         /* residuals at x = configuration number, peaks of one config side by side */
         cx[k] = c + 1 + 0.5 * ((pos + 0.5) / cf.npeaks - 0.5);
         rb[k] = before[k].mode ? 100 * before[k].rel : NAN;
@@ -382,50 +253,6 @@ static int plot_fit(const char *path, const ident_fit *f, const ident_data *d, c
     int rc = plot_panels(path, 2, panels, err, errlen);
     free(buf);
     return rc;
-}
-
-/* Leave each configuration out, refit from the optimum, predict it. */
-static void cross_validate(const ident_fit *fitted, const ident_data *d, const fit_args *a)
-{
-    printf("\nLeave-one-configuration-out (refit without it from the optimum, then predict it)\n"
-           "%-12s %5s %12s %12s\n", "config", "peaks", "in fit", "left out");
-    const ident_residual *in_fit = ident_fit_residuals(fitted, 1);
-    double sq = 0;
-    int np = 0, nf = ident_fit_nfree(fitted);
-    for (int c = 0; c < ident_data_nconfigs(d) && !interrupted; c++) {
-        ident_config cf;
-        ident_data_config(d, c, &cf);
-        ident_data *sub = ident_data_without(d, c);
-        ident_fit *f = sub ? ident_fit_new(ident_fit_arm(fitted), sub) : NULL;
-        ident_residual *res = calloc((size_t)ident_data_npeaks(d), sizeof *res);
-        int ok = f && res && ident_data_npeaks(sub) > 0;
-        for (int j = 0; ok && j < nf; j++) {
-            ident_param p;
-            ident_fit_param(fitted, j, &p);
-            ok = ident_fit_add_free(f, p.name) == IDENT_OK && ident_fit_set_bounds(f, p.name, p.lower, p.upper) == IDENT_OK;
-        }
-        ok = ok && (!a->algo || ident_fit_set_algorithm(f, a->algo) == IDENT_OK) && ident_fit_set_maxeval(f, a->maxeval ? (int)a->maxeval : 2000) == IDENT_OK;
-        ident_fit_set_threads(f, a->threads);
-        ident_fit_set_cancel(f, cancel_requested, NULL);
-        ok = ok && ident_fit_run(f) == IDENT_OK && ident_residuals(ident_fit_arm(f), d, res, NULL, NULL) == IDENT_OK;
-        int p0, p1;
-        double in = config_rms(&cf, in_fit, &p0), out = ok ? config_rms(&cf, res, &p1) : NAN;
-        printf("%-12s %5d", cf.id, cf.npeaks);
-        print_pct(in);
-        print_pct(out);
-        if (ok && p1 < cf.npeaks) printf("  (%d unpaired)", cf.npeaks - p1);
-        if (!ok) printf("  (refit failed)");
-        putchar('\n');
-        if (ok)
-            for (int k = 0; k < cf.npeaks; k++)
-                if (res[cf.peak[k]].mode) { sq += res[cf.peak[k]].rel * res[cf.peak[k]].rel; np++; }
-        free(res);
-        ident_fit_free(f);
-        ident_data_free(sub);
-    }
-    printf("prediction RMS over left-out peaks:");
-    print_pct(np ? sqrt(sq / np) : NAN);
-    putchar('\n');
 }
 
 /* ---------------------------------------------------------------- the command */
@@ -462,11 +289,14 @@ int cmd_fit(int argc, char **argv)
         { "params-out", required_argument, NULL, OPT_PARAMS_OUT },
         { "residuals-out", required_argument, NULL, OPT_RESID_OUT },
         { "plot", required_argument, NULL, OPT_PLOT },
+        { "loss", required_argument, NULL, OPT_LOSS }, { "loss-scale", required_argument, NULL, OPT_LOSS_SCALE },
+        { "unpaired-cost", required_argument, NULL, OPT_UNPAIRED }, { "profile", no_argument, NULL, OPT_PROFILE },
+        { "bootstrap", required_argument, NULL, OPT_BOOTSTRAP },
         { NULL, 0, NULL, 0 }
     };
     static const cli_command cmd = { "fit", fit_usage, CO_ARM | CO_SET | CO_UNIT, options, fit_option, 0, 1 };
     cli_model_opts m;
-    fit_args a = { .seed = -1 };
+    fit_args a = { .seed = -1, .loss = IDENT_LOSS_L2, .loss_scale = 0.05, .unpaired = NAN };
     int first, pr = cli_parse(argc, argv, &cmd, &m, &a, &first);
     if (pr >= 0) return pr;
     if (a.algo_help) {
@@ -546,7 +376,9 @@ int cmd_fit(int argc, char **argv)
     if (a.seed >= 0) ident_fit_set_seed(f, (unsigned long)a.seed);
     if (a.maxeval) ident_fit_set_maxeval(f, (int)a.maxeval);
     ident_fit_set_threads(f, a.threads);
-    int progress = a.starts > 1 && isatty(STDERR_FILENO);
+    ident_fit_set_loss(f, a.loss, a.loss_scale);
+    ident_fit_set_unpaired_cost(f, a.unpaired);
+    int progress = ident_fit_get_starts(f) > 1 && isatty(STDERR_FILENO);
     if (progress) ident_fit_set_progress(f, show_progress, NULL);
     ident_fit_set_cancel(f, cancel_requested, NULL);
 
@@ -568,8 +400,11 @@ int cmd_fit(int argc, char **argv)
         goto done;
     }
     double omega = flex_arm_omega(ident_fit_arm(f));
-    if (!a.quiet) print_report(f, d, &m);
-    if (a.cv && !a.quiet) cross_validate(f, d, &a);
+    /* what to trust: each of these refits many times, after the report's own fit */
+    if (a.profile && ident_fit_profile(f)) cli_error("--profile: %s (symmetric intervals kept)", ident_fit_errmsg(f));
+    if (a.bootstrap && ident_fit_bootstrap(f, (int)a.bootstrap)) cli_error("--bootstrap: %s", ident_fit_errmsg(f));
+    if (a.cv && ident_fit_cv(f)) cli_error("--cv: %s", ident_fit_errmsg(f));
+    if (!a.quiet) fit_print_report(stdout, f, d, &m);
     rc = EXIT_OK;
     /* the picture first: if it cannot be written, no output file is replaced either */
     if (a.plot && plot_fit(a.plot, f, d, &m, err, sizeof err)) rc = cli_error("--plot %s", err);

@@ -10,12 +10,25 @@
 
 enum { MAX_LINE = 1024, MAX_STARTS = 100000 };
 
-/* A path from the spec: absolute, or relative to the spec's own directory. */
+/* A path from the spec: absolute, or relative to the spec's own directory; "dir/../" pairs are
+ * folded, so messages and reports name datasets/x.csv rather than fits/../datasets/x.csv. */
 static void resolve(const char *spec_path, const char *p, char *out, size_t len)
 {
     const char *slash = strrchr(spec_path, '/');
-    if (p[0] == '/' || !slash) snprintf(out, len, "%s", p);
-    else snprintf(out, len, "%.*s/%s", (int)(slash - spec_path), spec_path, p);
+    if (p[0] == '/' || !slash) { snprintf(out, len, "%s", p); return; }
+    int dir = (int)(slash - spec_path);
+    while (strncmp(p, "../", 3) == 0 && dir > 0) {   /* step the spec's directory up instead */
+        int up = dir - 1;
+        while (up >= 0 && spec_path[up] != '/') up--;
+        const char *last = spec_path + up + 1;
+        if ((int)(spec_path + dir - last) == 2 && strncmp(last, "..", 2) == 0) break;   /* ../.. stays */
+        if ((int)(spec_path + dir - last) == 1 && *last == '.') break;
+        dir = up;
+        p += 3;
+    }
+    if (dir > 0) snprintf(out, len, "%.*s/%s", dir, spec_path, p);
+    else if (dir == 0) snprintf(out, len, "/%s", p);   /* the spec sat in / */
+    else snprintf(out, len, "%s", p);
 }
 
 #define bad(msg, path, line, ...) fio_at(msg, FIO_ESYNTAX, path, line, __VA_ARGS__)

@@ -227,3 +227,25 @@ int ident_data_peak_config(const ident_data *d, int k)
 {
     return d && k >= 0 && k < d->npeaks ? d->peaks[k].config : -1;
 }
+
+int ident_data_active_peaks(const ident_data *d)
+{
+    int n = 0;
+    for (int k = 0; d && k < d->npeaks; k++) n += d->peaks[k].p.family != 'x';
+    return n;
+}
+
+ident_data *ident_data_only(const ident_data *d, int c)
+{
+    if (!d || c < 0 || c >= d->nconfigs) return NULL;
+    ident_data *s = ident_data_new(d->njoints);
+    const data_config *dc = &d->configs[c];
+    int ci;
+    if (!s || ident_data_add_config(s, dc->id, dc->deg, dc->locks, dc->line, &ci)) goto fail;
+    for (int k = 0; k < dc->npeaks; k++)
+        if (ident_data_add_peak(s, ci, &d->peaks[dc->peak[k]].p)) goto fail;
+    return s;
+fail:
+    ident_data_free(s);
+    return NULL;
+}

@@ -1,6 +1,6 @@
 /* fit.c: the fit as a handle: its settings (setters with checks), the run (residuals at the
- * initial point, the search, the optimum put into the fit's arm, statistics, diagnosis) and the
- * getters of its results. */
+ * initial point, the multi-start search, the distinct minima, the optimum put into the fit's
+ * arm, statistics, diagnosis) and the getters of its results. */
 #include "ident_impl.h"
 
 #include <math.h>
@@ -9,19 +9,35 @@
 
 #define fail(f, ...) ident_fail((f)->errmsg, __VA_ARGS__)
 
+static void free_results(ident_fit *f)
+{
+    free(f->start_f);
+    free(f->start_x);
+    free(f->start_status);
+    free(f->cv_fold);
+    free(f->cv_res);
+    f->start_f = f->start_x = NULL;
+    f->start_status = NULL;
+    f->cv_fold = NULL;
+    f->cv_res = NULL;
+    f->nstarts = f->nbasins = f->ndiag = 0;
+    f->have_result = f->have_cv = f->have_boot = f->profiled = 0;
+}
+
 ident_fit *ident_fit_new(const flex_arm *arm, const ident_data *d)
 {
     if (!arm || !d || d->njoints != flex_arm_njoints(arm)) return NULL;
     ident_fit *f = calloc(1, sizeof *f);
     if (!f) return NULL;
     f->arm = flex_arm_copy(arm);
-    size_t np = (size_t)(d->npeaks > 0 ? d->npeaks : 1);
+    size_t np = (size_t)(d->npeaks > 0 ? d->npeaks : 1), nc = (size_t)(d->nconfigs > 0 ? d->nconfigs : 1);
     f->before = calloc(np, sizeof *f->before);
     f->after = calloc(np, sizeof *f->after);
-    if (!f->arm || !f->before || !f->after) { ident_fit_free(f); return NULL; }
+    f->config_flag = calloc(nc, 1);
+    if (!f->arm || !f->before || !f->after || !f->config_flag) { ident_fit_free(f); return NULL; }
     f->d = d;
     f->o.algo = 0;
-    f->o.starts = 1;
+    f->o.starts = IDENT_STARTS_AUTO;
     f->o.seed = 1;
     f->o.maxeval = 2000;
     f->o.xtol_rel = 1e-6;
@@ -35,13 +51,30 @@ ident_fit *ident_fit_new(const flex_arm *arm, const ident_data *d)
 void ident_fit_free(ident_fit *f)
 {
     if (!f) return;
+    free_results(f);
     flex_arm_free(f->arm);
     free(f->before);
     free(f->after);
+    free(f->config_flag);
     free(f);
 }
 
 const char *ident_fit_errmsg(const ident_fit *f) { return f ? f->errmsg : ""; }
+
+ident_fit *ident_fit_clone(const ident_fit *f, const ident_data *d)
+{
+    if (!f) return NULL;
+    ident_fit *c = ident_fit_new(f->arm, d ? d : f->d);
+    if (!c) return NULL;
+    c->o = f->o;
+    memcpy(c->initial, f->initial, sizeof c->initial);
+    /* the clone starts where f started, not at f's optimum */
+    if (flex_arm_set_values(c->arm, f->o.nfree, f->o.param, f->initial) != FLEX_OK) {
+        ident_fit_free(c);
+        return NULL;
+    }
+    return c;
+}
 
 /* ---------------------------------------------------------------- settings */
 
@@ -57,17 +90,21 @@ ident_status ident_fit_add_free(ident_fit *f, const char *name)
 {
     if (!f || !name) return IDENT_EINVAL;
     f->errmsg[0] = '\0';
-    f->have_result = 0;
+    free_results(f);
     int p = flex_arm_param_index(f->arm, name);
     if (p < 0) {
-        flex_arm_set(f->arm, name, 0);   /* for the model's message listing the names */
-        return fail(f, IDENT_ENAME, "%s", flex_arm_errmsg(f->arm));
+        flex_arm *probe = flex_arm_copy(f->arm);   /* for the model's message listing the names */
+        flex_arm_set(probe, name, 0);
+        fail(f, IDENT_ENAME, "%s", probe ? flex_arm_errmsg(probe) : "out of memory");
+        flex_arm_free(probe);
+        return IDENT_ENAME;
     }
     if (free_index(f, name) >= 0) return fail(f, IDENT_EVALUE, "%s given twice", name);
     if (f->o.nfree == IDENT_MAX_FREE) return fail(f, IDENT_ELIMIT, "at most %d free parameters", IDENT_MAX_FREE);
-    int j = f->o.nfree++;
     double v;
     flex_arm_param_value(f->arm, p, &v);
+    if (!isfinite(v)) return fail(f, IDENT_EVALUE, "%s = %g: give it a finite initial value to fit it", name, v);
+    int j = f->o.nfree++;
     f->o.param[j] = p;
     f->initial[j] = v;
     if (v > 0) {
@@ -86,7 +123,7 @@ ident_status ident_fit_set_bounds(ident_fit *f, const char *name, double lower, 
 {
     if (!f || !name) return IDENT_EINVAL;
     f->errmsg[0] = '\0';
-    f->have_result = 0;
+    free_results(f);
     int j = free_index(f, name);
     if (j < 0) return fail(f, IDENT_ENAME, "%s: not a free parameter", name);
     if (!isfinite(lower) || !isfinite(upper) || !(lower < upper))
@@ -129,7 +166,7 @@ static ident_status set_int(ident_fit *f, int *field, int value, int lo, int hi,
     return IDENT_OK;
 }
 
-ident_status ident_fit_set_starts(ident_fit *f, int starts) { return set_int(f, f ? &f->o.starts : NULL, starts, 1, 100000, "starts"); }
+ident_status ident_fit_set_starts(ident_fit *f, int starts) { return set_int(f, f ? &f->o.starts : NULL, starts, 0, 100000, "starts"); }
 ident_status ident_fit_set_threads(ident_fit *f, int threads) { return set_int(f, f ? &f->o.threads : NULL, threads, 0, 64, "threads"); }
 ident_status ident_fit_set_maxeval(ident_fit *f, int maxeval) { return set_int(f, f ? &f->o.maxeval : NULL, maxeval, 1, 100000000, "maxeval"); }
 
@@ -180,17 +217,22 @@ ident_status ident_fit_set_cancel(ident_fit *f, int (*cancel)(void *), void *ctx
 }
 
 const char *ident_fit_get_algorithm(const ident_fit *f) { return f ? ident_algorithm(f->o.algo, NULL) : NULL; }
-int ident_fit_get_starts(const ident_fit *f) { return f ? f->o.starts : 0; }
+int ident_fit_get_starts(const ident_fit *f) { return f ? ident_starts_of(&f->o) : 0; }
 unsigned long ident_fit_get_seed(const ident_fit *f) { return f ? f->o.seed : 0; }
+
+ident_loss ident_fit_get_loss(const ident_fit *f, double *scale)
+{
+    if (scale) *scale = f ? f->o.loss_scale : 0;
+    return f ? f->o.loss : IDENT_LOSS_L2;
+}
 
 /* ---------------------------------------------------------------- evaluation and run */
 
-/* Residuals and summary at the fit arm's current values with the fit's settings. */
-static ident_status residuals_now(ident_fit *f, ident_residual *res, ident_summary *sum)
+ident_status ident_fit_residuals_now(ident_fit *f, const ident_data *d, ident_residual *res, ident_summary *sum)
 {
     evaluator ev;
     flex_arm *arm = flex_arm_copy(f->arm);
-    ident_status st = arm ? ident_evaluator_init(&ev, f->d, &f->o, arm) : IDENT_ENOMEM;
+    ident_status st = arm ? ident_evaluator_init(&ev, d, &f->o, arm) : IDENT_ENOMEM;
     if (st) { flex_arm_free(arm); return fail(f, st, "out of memory"); }
     if (ident_evaluate(&ev, NULL, res, sum) < 0) st = fail(f, IDENT_EMODEL, "%s", ev.err);
     ident_evaluator_free(&ev);
@@ -217,34 +259,44 @@ ident_status ident_fit_run(ident_fit *f)
 {
     if (!f) return IDENT_EINVAL;
     f->errmsg[0] = '\0';
-    f->have_result = 0;
+    free_results(f);
     fit_opts *o = &f->o;
     int nf = o->nfree;
     if (nf < 1) return fail(f, IDENT_EINVAL, "no free parameter");
-    if (f->d->npeaks == 0) return fail(f, IDENT_EVALUE, "no peaks to fit");
+    if (ident_data_active_peaks(f->d) == 0) return fail(f, IDENT_EVALUE, "no peaks to fit");
     for (int j = 0; j < nf; j++)
         if (o->log_scale[j] && !(o->lower[j] > 0)) return fail(f, IDENT_EVALUE, "log scale needs a positive lower bound");
     /* the initial point: the arm's values, as the fit was made */
     if (flex_arm_set_values(f->arm, nf, o->param, f->initial) != FLEX_OK)
         return fail(f, IDENT_EVALUE, "%s", flex_arm_errmsg(f->arm));
     memset(&f->sum, 0, sizeof f->sum);
-    ident_status st = residuals_now(f, f->before, &f->sum.before);
+    ident_status st = ident_fit_residuals_now(f, f->d, f->before, &f->sum.before);
     if (st) return st;
-    search_result sr;
+    int ns = ident_starts_of(o);
+    f->start_f = malloc((size_t)ns * sizeof *f->start_f);
+    f->start_x = malloc((size_t)ns * IDENT_MAX_FREE * sizeof *f->start_x);
+    f->start_status = malloc((size_t)ns * sizeof *f->start_status);
+    if (!f->start_f || !f->start_x || !f->start_status) return fail(f, IDENT_ENOMEM, "out of memory");
+    f->nstarts = ns;
+    search_result sr = { .start_f = f->start_f, .start_x = f->start_x, .start_status = f->start_status };
     st = ident_search(f->arm, f->d, o, &sr, f->errmsg);
     if (st) return st;
     for (int j = 0; j < nf; j++) f->value[j] = ident_to_param(o, j, sr.best_x[j]);
-    if (flex_arm_set_values(f->arm, nf, o->param, f->value) != FLEX_OK)
-        return fail(f, IDENT_EMODEL, "%s", flex_arm_errmsg(f->arm));
+    f->search_best = sr.best_f;
     f->sum.evaluations = sr.evaluations;
     f->sum.objective_calls = sr.objective_calls;
-    f->sum.starts = o->starts;
+    f->sum.starts = ns;
     f->sum.stopped = sr.stopped;
     f->sum.nlopt_status = sr.nlopt_status;
     f->sum.best_start = sr.best_start;
-    st = residuals_now(f, f->after, &f->sum.after);
+    for (int s = 0; s < ns; s++) f->sum.unconverged += !ident_converged(f->start_status[s]) || !(f->start_f[s] < 1e30);
+    if (!sr.stopped && (st = ident_find_basins(f))) return st;
+    if (flex_arm_set_values(f->arm, nf, o->param, f->value) != FLEX_OK)
+        return fail(f, IDENT_EMODEL, "%s", flex_arm_errmsg(f->arm));
+    st = ident_fit_residuals_now(f, f->d, f->after, &f->sum.after);
     if (!st) st = ident_statistics(f, f->errmsg);
     if (st) return st;
+    ident_basin_statistics(f);
     ident_diagnose(f);
     f->have_result = 1;
     return IDENT_OK;
@@ -258,9 +310,11 @@ ident_status ident_fit_param(const ident_fit *f, int j, ident_param *out)
 {
     if (!f || !out || j < 0 || j >= f->o.nfree) return IDENT_EINVAL;
     const fit_opts *o = &f->o;
-    *out = (ident_param){ flex_arm_param_name(f->arm, o->param[j]), o->param[j], f->initial[j], o->lower[j],
-                          o->upper[j], o->log_scale[j], f->have_result ? f->value[j] : f->initial[j],
-                          f->have_result ? f->se[j] : NAN };
+    int r = f->have_result;
+    double v = r ? f->value[j] : f->initial[j], se = r ? f->se[j] : NAN;
+    *out = (ident_param){ flex_arm_param_name(f->arm, o->param[j]), o->param[j], f->initial[j], o->lower[j], o->upper[j],
+                          o->log_scale[j], v, se, v != 0 ? se / fabs(v) : NAN, r ? f->ci_low[j] : NAN,
+                          r ? f->ci_high[j] : NAN, r && f->profiled, r ? f->ci_open[j] : 0, r ? f->determined[j] : 1 };
     return IDENT_OK;
 }
 
@@ -277,14 +331,26 @@ const ident_residual *ident_fit_residuals(const ident_fit *f, int after)
 {
     return f && f->have_result ? (after ? f->after : f->before) : NULL;
 }
+int ident_fit_config_flagged(const ident_fit *f, int c)
+{
+    return f && f->have_result && c >= 0 && c < f->d->nconfigs ? f->config_flag[c] : 0;
+}
 const double *ident_fit_correlations(const ident_fit *f) { return f && f->have_result ? f->corr : NULL; }
 const double *ident_fit_singular_values(const ident_fit *f) { return f && f->have_result ? f->sv : NULL; }
 const double *ident_fit_singular_vectors(const ident_fit *f) { return f && f->have_result ? f->sv_vec : NULL; }
 int ident_fit_ndiag(const ident_fit *f) { return f && f->have_result ? f->ndiag : 0; }
+int ident_fit_nbasins(const ident_fit *f) { return f && f->have_result ? f->nbasins : 0; }
 
 ident_status ident_fit_diag(const ident_fit *f, int i, ident_diag *out)
 {
     if (!f || !out || !f->have_result || i < 0 || i >= f->ndiag) return IDENT_EINVAL;
     *out = f->diag[i];
+    return IDENT_OK;
+}
+
+ident_status ident_fit_basin(const ident_fit *f, int i, ident_basin *out)
+{
+    if (!f || !out || !f->have_result || i < 0 || i >= f->nbasins) return IDENT_EINVAL;
+    *out = f->basin[i];
     return IDENT_OK;
 }

@@ -115,23 +115,40 @@ int ident_apply_values(evaluator *ev, const double *values);
 /* ---------------------------------------------------------------- search (search.c) */
 
 int ident_algorithm_index(const char *name);
+/* Whether algorithm i is a global one (NLopt's shared random state: one thread at a time). */
+int ident_algorithm_global(int i);
 
-/* The multi-start search over the evaluators' objective: best point into best_x (search
- * scale), with the counts; 0 ok, -1 with a message when no finite point was found. */
+/* The multi-start search over the evaluators' objective: every start's end point (search
+ * scale) and cost, the best of them, the counts. IDENT_ENOPOINT with a message when no finite
+ * point was found. The start arrays (o->starts entries; x with stride IDENT_MAX_FREE) are the
+ * caller's. */
 typedef struct {
+    double *start_f, *start_x;
+    int *start_status;
     double best_x[IDENT_MAX_FREE];
     double best_f;
     int best_start, nlopt_status, stopped;
     int evaluations, objective_calls;
 } search_result;
 
+/* The number of starts a run makes (IDENT_STARTS_AUTO resolved for nfree parameters). */
+int ident_starts_of(const fit_opts *o);
 double ident_to_param(const fit_opts *o, int j, double x);
 double ident_to_search(const fit_opts *o, int j, double p);
+/* Whether a start's NLopt status is a converged end (a minimum), not a cut-off one. */
+int ident_converged(int nlopt_status);
 ident_status ident_search(const flex_arm *arm, const ident_data *d, const fit_opts *o, search_result *r, char *msg);
+/* The relative parameter tolerance of the exploring starts of a multi-start search (their ends
+ * are told apart at 1e-3 of a range, basins.c). */
+#define IDENT_EXPLORE_XTOL 1e-3
+/* One local search from x0 (search scale) to the full tolerance: the end x, its cost fx and
+ * NLopt status; evaluations and calls are added to. */
+ident_status ident_polish(const flex_arm *arm, const ident_data *d, const fit_opts *o, const double *x0, double *x,
+                          double *fx, int *status, int *evaluations, int *calls, char *msg);
 
 /* ---------------------------------------------------------------- the fit (fit.c) and what follows */
 
-enum { IDENT_MAX_DIAG = 64 };
+enum { IDENT_MAX_DIAG = 64, IDENT_MAX_BASINS = 16 };
 
 struct ident_fit_s {
     flex_arm *arm;                      /* initial values, then the optimum */
@@ -141,17 +158,59 @@ struct ident_fit_s {
     int have_result;
     ident_fit_summary sum;
     double value[IDENT_MAX_FREE], se[IDENT_MAX_FREE];
+    double ci_low[IDENT_MAX_FREE], ci_high[IDENT_MAX_FREE];
+    int determined[IDENT_MAX_FREE], enters[IDENT_MAX_FREE], profiled, ci_open[IDENT_MAX_FREE];
     double corr[IDENT_MAX_FREE * IDENT_MAX_FREE];
     double sv[IDENT_MAX_FREE], sv_vec[IDENT_MAX_FREE * IDENT_MAX_FREE];
     ident_residual *before, *after;     /* npeaks each */
+    char *config_flag;                  /* nconfigs */
+    /* every start of the last run, and the distinct minima among them */
+    int nstarts;
+    double *start_f, *start_x;          /* start_x: stride IDENT_MAX_FREE, search scale */
+    int *start_status;
+    double search_best;                 /* the lowest cost of any start's end */
+    int nbasins;
+    ident_basin basin[IDENT_MAX_BASINS];
     int ndiag;
     ident_diag diag[IDENT_MAX_DIAG];
+    /* cross-validation, bootstrap */
+    int have_cv;
+    ident_cv_summary cv;
+    ident_cv_fold *cv_fold;             /* nconfigs */
+    ident_residual *cv_res;             /* npeaks */
+    int have_boot;
+    ident_bootstrap_summary boot;
     char errmsg[IDENT_ERRLEN];
 };
 
-/* Standard errors, correlations and the singular values at the arm's current values. */
+/* Residuals and summary at the fit arm's current values with the fit's settings. */
+ident_status ident_fit_residuals_now(ident_fit *f, const ident_data *d, ident_residual *res, ident_summary *sum);
+/* The distinct minima among the starts of the last run, the best of them polished to the full
+ * tolerance, and the optimum (f->value) the best polished one (basins.c). */
+ident_status ident_find_basins(ident_fit *f);
+/* Each minimum's RMS and likelihood ratio against the optimum, once the statistics are known. */
+void ident_basin_statistics(ident_fit *f);
+/* Standard errors, intervals, correlations, singular values, standardized residuals, flags
+ * and goodness of fit at the arm's current values (stats.c). */
 ident_status ident_statistics(ident_fit *f, char *msg);
-/* The diagnosis of a finished fit into f->diag. */
+/* The diagnosis of a finished fit into f->diag (diagnose.c). */
 void ident_diagnose(ident_fit *f);
-
+/* Quantiles and tail probabilities of the distributions the statistics use (GSL's, with the
+ * arguments checked first so its error handler is never reached); NAN for arguments outside
+ * their range. */
+double ident_t_quantile(double p, double dof);
+double ident_normal_quantile(double p);
+double ident_chisq_upper(double x, double dof);      /* P(X > x) */
+double ident_chisq_quantile(double p, double dof);   /* x with P(X <= x) = p */
+/* Singular values s[n] (descending) and right singular vectors v (n x n, columns) of the m x n
+ * matrix a (overwritten), by one-sided Jacobi rotations (stats.c); for a symmetric positive
+ * semi-definite a these are its eigenvalues and eigenvectors. */
+void ident_jacobi_svd(int m, int n, double *a, double *s, double *v);
+/* The number of peaks of d that take part (not ignored). */
+int ident_data_active_peaks(const ident_data *d);
+/* A copy of configuration c alone. */
+ident_data *ident_data_only(const ident_data *d, int c);
+/* A fit with parameter j of f fixed at value (natural units) and the others free with f's
+ * settings, its arm at f's current values (profile.c uses it). */
+ident_fit *ident_fit_fix(const ident_fit *f, int j, double value);
 #endif

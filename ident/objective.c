@@ -113,13 +113,15 @@ double ident_evaluate(evaluator *ev, double *grad, ident_residual *res, ident_su
         cost += ce.cost;
         for (int i = 0; i < cf->npeaks; i++) {
             int pk = cf->peak[i], m = ce.mode_of[i];
-            if (res) res[pk] = (ident_residual){ 0, 0, FLEX_FAM_T, 0 };
+            if (res) res[pk] = (ident_residual){ 0, 0, FLEX_FAM_T, 0, 0, NAN, 0 };
             if (d->peaks[pk].p.family == 'x') { ignored++; continue; }
             if (m < 0) { unpaired++; continue; }
             double rel = (ce.freq[m] - ev->meas[pk]) / ev->meas[pk], w = ev->weight[pk];
             paired++;
             sq += rel * rel;
-            if (res) res[pk] = (ident_residual){ ce.freq[m] * ev->factor[pk], m + 1, ce.fam[m], rel };
+            if (res)
+                res[pk] = (ident_residual){ ce.freq[m] * ev->factor[pk], m + 1, ce.fam[m],
+                                            ident_mode_label(ce.nmodes, ce.freq, ce.fam, m), rel, NAN, 0 };
             double dl = 2 * w * rel * ident_loss_weight(o->loss, o->loss_scale, rel);
             for (int j = 0; j < nfree; j++) grad[j] += dl * ident_residual_slope(ev, &ce, c, i, j);
         }
@@ -133,6 +135,14 @@ double ident_evaluate(evaluator *ev, double *grad, ident_residual *res, ident_su
         sum->evaluations = ev->evals;
     }
     return cost;
+}
+
+int ident_mode_label(int nmodes, const double *freq, const flex_family *family, int m)
+{
+    if (m < 0 || m >= nmodes || freq[m] == 0) return 0;
+    int label = 0;
+    for (int i = 0; i <= m; i++) label += family[i] == family[m] && freq[i] != 0;
+    return label;
 }
 
 int ident_apply_values(evaluator *ev, const double *values)

@@ -48,6 +48,22 @@ int ident_algorithm_index(const char *name)
 }
 
 int ident_algorithm_known(const char *name) { return ident_algorithm_index(name) >= 0; }
+int ident_algorithm_global(int i) { return i >= 0 && i < NALGOS && algos[i].global; }
+
+int ident_starts_of(const fit_opts *o)
+{
+    if (o->starts != IDENT_STARTS_AUTO) return o->starts;
+    /* measured on the committed fits and on synthetic sets like them: the global basin draws
+     * 40-60% of the starts, a few draw under 10%; 8 per parameter leaves a miss at ~1e-6 */
+    int n = 8 * o->nfree;
+    return n < 32 ? 32 : n > 256 ? 256 : n;
+}
+
+int ident_converged(int nlopt_status)
+{
+    return (nlopt_status > 0 && nlopt_status != NLOPT_MAXEVAL_REACHED && nlopt_status != NLOPT_MAXTIME_REACHED)
+           || nlopt_status == NLOPT_ROUNDOFF_LIMITED;
+}
 
 double ident_to_param(const fit_opts *o, int j, double x) { return o->log_scale[j] ? exp(x) : x; }
 double ident_to_search(const fit_opts *o, int j, double p) { return o->log_scale[j] ? log(p) : p; }
@@ -77,9 +93,10 @@ static double objective(unsigned n, const double *x, double *grad, void *data)
     return f;
 }
 
-/* One NLopt search from x0 (search scale) with algorithm a; the best point stays in ev. */
+/* One NLopt search from x0 (search scale) with algorithm a to the relative tolerance xtol in
+ * the parameters, first steps dx (NULL: NLopt's, from the bounds); the best point stays in ev. */
 static int run_search(evaluator *ev, const algo_spec *a, const double *x0, const double *lb,
-                      const double *ub, int maxeval)
+                      const double *ub, int maxeval, double xtol, const double *dx)
 {
     unsigned n = (unsigned)ev->o->nfree;
     double x[IDENT_MAX_FREE], f;
@@ -90,12 +107,13 @@ static int run_search(evaluator *ev, const algo_spec *a, const double *x0, const
     nlopt_result set = NLOPT_SUCCESS;   /* the first failing setter, if any */
     nlopt_result r1[6] = {
         nlopt_set_lower_bounds(opt, lb), nlopt_set_upper_bounds(opt, ub),
-        nlopt_set_min_objective(opt, objective, ev), nlopt_set_xtol_rel(opt, ev->o->xtol_rel),
-        nlopt_set_ftol_rel(opt, ev->o->ftol_rel), nlopt_set_maxeval(opt, maxeval),
+        nlopt_set_min_objective(opt, objective, ev), nlopt_set_xtol_rel(opt, xtol),
+        nlopt_set_ftol_rel(opt, xtol < ev->o->xtol_rel ? 1e-15 : ev->o->ftol_rel), nlopt_set_maxeval(opt, maxeval),
     };
     for (int i = 0; i < 6 && set == NLOPT_SUCCESS; i++)
         if (r1[i] < 0) set = r1[i];
     if (set == NLOPT_SUCCESS && a->algo == NLOPT_LD_LBFGS) set = nlopt_set_vector_storage(opt, n);
+    if (set == NLOPT_SUCCESS && dx) set = nlopt_set_initial_step(opt, dx);
     if (set < 0) {
         ev->opt = NULL;
         nlopt_destroy(opt);
@@ -134,8 +152,9 @@ typedef struct {
     const flex_arm *arm0;
     const double *x0, *lb, *ub;
     const algo_spec *algo;
+    double xtol;
     pthread_mutex_t lock;
-    int next, done, cancelled;
+    int starts, next, done, cancelled;
     double *f, *x;                 /* per start */
     int *status, *evals, *calls, *failed;
     char err[IDENT_ERRLEN];
@@ -153,7 +172,7 @@ static void *worker(void *arg)
         int stop = o->cancel && o->cancel(o->cancel_ctx);
         pthread_mutex_lock(&ms->lock);
         if (stop) ms->cancelled = 1;
-        int s = ms->next < o->starts && !ms->cancelled ? ms->next++ : -1;
+        int s = ms->next < ms->starts && !ms->cancelled ? ms->next++ : -1;
         pthread_mutex_unlock(&ms->lock);
         if (s < 0) break;
         int nf = o->nfree, st;
@@ -167,12 +186,12 @@ static void *worker(void *arg)
         if (!ok) st = NLOPT_OUT_OF_MEMORY;
         else if (ms->algo->global) {
             nlopt_srand(o->seed * 1000003UL + (unsigned long)s);   /* NLopt's own random numbers */
-            st = run_search(&ev, ms->algo, x, ms->lb, ms->ub, o->maxeval * 5);
+            st = run_search(&ev, ms->algo, x, ms->lb, ms->ub, o->maxeval * 5, ms->xtol, NULL);
             double xg[IDENT_MAX_FREE];
             memcpy(xg, ev.best_x, (size_t)nf * sizeof *xg);
-            if (!ev.stop) st = run_search(&ev, &algos[0], xg, ms->lb, ms->ub, o->maxeval);
+            if (!ev.stop) st = run_search(&ev, &algos[0], xg, ms->lb, ms->ub, o->maxeval, ms->xtol, NULL);
         } else {
-            st = run_search(&ev, ms->algo, x, ms->lb, ms->ub, o->maxeval);
+            st = run_search(&ev, ms->algo, x, ms->lb, ms->ub, o->maxeval, ms->xtol, NULL);
         }
         pthread_mutex_lock(&ms->lock);
         ms->f[s] = ok ? ev.best_f : INFINITY;
@@ -186,7 +205,7 @@ static void *worker(void *arg)
         if (!ok && !ms->err[0]) snprintf(ms->err, sizeof ms->err, "out of memory");
         ms->done++;
         if (ms->f[s] < ms->best_so_far) ms->best_so_far = ms->f[s];
-        if (o->progress) o->progress(o->progress_ctx, ms->done, o->starts, ms->best_so_far);
+        if (o->progress) o->progress(o->progress_ctx, ms->done, ms->starts, ms->best_so_far);
         pthread_mutex_unlock(&ms->lock);
     }
     if (ok) ident_evaluator_free(&ev);
@@ -197,25 +216,35 @@ static void *worker(void *arg)
 ident_status ident_search(const flex_arm *arm, const ident_data *d, const fit_opts *o, search_result *r, char *msg)
 {
     const algo_spec *a = &algos[o->algo];
-    int nf = o->nfree, ns = o->starts;
-    memset(r, 0, sizeof *r);
+    int nf = o->nfree, ns = ident_starts_of(o);
+    r->best_f = INFINITY;
+    r->best_start = -1;
+    r->nlopt_status = 0;
+    r->stopped = r->evaluations = r->objective_calls = 0;
     double x0[IDENT_MAX_FREE], lb[IDENT_MAX_FREE], ub[IDENT_MAX_FREE];
     for (int j = 0; j < nf; j++) {
         double p;
         flex_arm_param_value(arm, o->param[j], &p);
-        p = fmin(fmax(p, o->lower[j]), o->upper[j]);
-        x0[j] = ident_to_search(o, j, p);
         lb[j] = ident_to_search(o, j, o->lower[j]);
         ub[j] = ident_to_search(o, j, o->upper[j]);
+        /* never on a bound: a local search started there can stay there (jtip = 0, say) */
+        double x = ident_to_search(o, j, fmin(fmax(p, o->lower[j]), o->upper[j])), edge = 0.01 * (ub[j] - lb[j]);
+        x0[j] = fmin(fmax(x, lb[j] + edge), ub[j] - edge);
     }
-    multistart ms = { .d = d, .o = o, .arm0 = arm, .x0 = x0, .lb = lb, .ub = ub, .algo = a, .best_so_far = INFINITY };
-    ms.f = malloc((size_t)ns * sizeof *ms.f);
-    ms.x = malloc((size_t)ns * IDENT_MAX_FREE * sizeof *ms.x);
-    int *ints = calloc(4 * (size_t)ns, sizeof *ints);
-    ident_status st = IDENT_OK;
-    if (!ms.f || !ms.x || !ints) { st = ident_fail(msg, IDENT_ENOMEM, "out of memory"); goto done; }
-    ms.status = ints; ms.evals = ints + ns; ms.calls = ints + 2 * ns; ms.failed = ints + 3 * ns;
-    for (int s = 0; s < ns; s++) ms.f[s] = INFINITY;
+    /* many starts explore to a coarse tolerance (most of a search's calls are spent on the way,
+     * not on the last digits); the best minima are then polished (ident_polish) */
+    multistart ms = { .d = d, .o = o, .arm0 = arm, .x0 = x0, .lb = lb, .ub = ub, .algo = a, .starts = ns,
+                      .xtol = ns > 1 ? IDENT_EXPLORE_XTOL : o->xtol_rel, .best_so_far = INFINITY };
+    ms.f = r->start_f;
+    ms.x = r->start_x;
+    ms.status = r->start_status;
+    int *ints = calloc(3 * (size_t)ns, sizeof *ints);
+    if (!ints) return ident_fail(msg, IDENT_ENOMEM, "out of memory");
+    ms.evals = ints; ms.calls = ints + ns; ms.failed = ints + 2 * ns;
+    for (int s = 0; s < ns; s++) {
+        ms.f[s] = INFINITY;
+        ms.status[s] = NLOPT_FAILURE;
+    }
     pthread_mutex_init(&ms.lock, NULL);
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
     int nt = o->threads > 0 ? o->threads : (int)(cores > 0 ? cores : 1);
@@ -238,19 +267,50 @@ ident_status ident_search(const flex_arm *arm, const ident_data *d, const fit_op
         if (ms.f[s] < 1e30 && (best < 0 || ms.f[s] < ms.f[best])) best = s;
     }
     r->stopped = ms.cancelled;
+    ident_status st = IDENT_OK;
     if (best < 0) {   /* say why: the model failed everywhere, or NLopt itself did */
         if (ms.err[0]) st = ident_fail(msg, IDENT_ENOPOINT, "no finite point found: %s", ms.err);
         else st = ident_fail(msg, IDENT_ENOPOINT, "no finite point found (NLopt: %s)",
                              nlopt_result_to_string((nlopt_result)ms.status[0]));
-        goto done;
+    } else {
+        r->nlopt_status = ms.status[best];
+        r->best_start = best;
+        r->best_f = ms.f[best];
+        memcpy(r->best_x, &ms.x[IDENT_MAX_FREE * best], (size_t)nf * sizeof *r->best_x);
     }
-    r->nlopt_status = ms.status[best];
-    r->best_start = best;
-    r->best_f = ms.f[best];
-    memcpy(r->best_x, &ms.x[IDENT_MAX_FREE * best], (size_t)nf * sizeof *r->best_x);
-done:
-    free(ms.f);
-    free(ms.x);
     free(ints);
+    return st;
+}
+
+ident_status ident_polish(const flex_arm *arm, const ident_data *d, const fit_opts *o, const double *x0, double *x,
+                          double *fx, int *status, int *evaluations, int *calls, char *msg)
+{
+    int nf = o->nfree;
+    double lb[IDENT_MAX_FREE], ub[IDENT_MAX_FREE], dx[IDENT_MAX_FREE];
+    for (int j = 0; j < nf; j++) {
+        lb[j] = ident_to_search(o, j, o->lower[j]);
+        ub[j] = ident_to_search(o, j, o->upper[j]);
+        /* from an end that is 1e-3 from its minimum, steps of 1% of the range find it again */
+        double room = fmin(x0[j] - lb[j], ub[j] - x0[j]);
+        dx[j] = fmax(fmin(0.01 * (ub[j] - lb[j]), room > 0 ? room : 0.01 * (ub[j] - lb[j])), 1e-9 * (ub[j] - lb[j]));
+    }
+    evaluator ev;
+    flex_arm *copy = flex_arm_copy(arm);
+    if (!copy || ident_evaluator_init(&ev, d, o, copy)) {
+        flex_arm_free(copy);
+        return ident_fail(msg, IDENT_ENOMEM, "out of memory");
+    }
+    ev.best_f = INFINITY;
+    memcpy(ev.best_x, x0, (size_t)nf * sizeof *x0);
+    /* the minimum's own algorithm, locally: a global one polishes with bobyqa */
+    const algo_spec *a = algos[o->algo].global ? &algos[0] : &algos[o->algo];
+    *status = run_search(&ev, a, x0, lb, ub, o->maxeval, o->xtol_rel * 1e-2, dx);
+    memcpy(x, ev.best_x, (size_t)nf * sizeof *x);
+    *fx = ev.best_f;
+    *evaluations += ev.evals;
+    *calls += ev.calls;
+    ident_status st = ev.best_f < 1e30 ? IDENT_OK : ident_fail(msg, IDENT_ENOPOINT, "%s", ev.failed ? ev.err : "no finite point");
+    ident_evaluator_free(&ev);
+    flex_arm_free(copy);
     return st;
 }

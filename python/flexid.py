@@ -7,7 +7,7 @@ arrays, for lab scripts and notebooks.
     f, fam = arm.frequencies([[0, 60, 60], [0, 90, 0]], unit="Hz")
     peaks = flexid.Peaks(arm.njoints)
     peaks.add("c1", [0, 56.27, 62.2], 2.22, family="t", locks=(2, 3))
-    result = flexid.fit(arm, peaks, free=("k", "m"), starts=20)
+    result = flexid.fit(arm, peaks, free=("k", "m"))
     print(result.values, result.stderr, result.rms)
 
 The library is found through $FLEXID_LIB, then beside this module (an install puts both under
@@ -63,9 +63,11 @@ class _Peak(ctypes.Structure):
     _fields_ = [("freq", _D), ("unit", _I), ("sigma", _D), ("family", ctypes.c_char), ("pin", _I), ("line", _I)]
 
 
+# These mirror ident.h's structures field for field (the library writes whole structures).
 class _Param(ctypes.Structure):
     _fields_ = [("name", _S), ("index", _I), ("initial", _D), ("lower", _D), ("upper", _D), ("log_scale", _I),
-                ("value", _D), ("se", _D)]
+                ("value", _D), ("se", _D), ("rel_se", _D), ("ci_low", _D), ("ci_high", _D), ("profiled", _I),
+                ("ci_open", _I), ("determined", _I)]
 
 
 class _Summary(ctypes.Structure):
@@ -74,11 +76,14 @@ class _Summary(ctypes.Structure):
 
 class _FitSummary(ctypes.Structure):
     _fields_ = [("before", _Summary), ("after", _Summary), ("evaluations", _I), ("objective_calls", _I),
-                ("starts", _I), ("stopped", _I), ("nlopt_status", _I), ("best_start", _I), ("rank", _I), ("dof", _I)]
+                ("starts", _I), ("unconverged", _I), ("stopped", _I), ("nlopt_status", _I), ("best_start", _I),
+                ("rank", _I), ("dof", _I), ("has_sigma", _I), ("chi2", _D), ("chi2_p", _D), ("scale", _D),
+                ("t_quantile", _D), ("outliers", _I), ("config_outliers", _I), ("aicc", _D), ("bic", _D)]
 
 
 class _Residual(ctypes.Structure):
-    _fields_ = [("predicted", _D), ("mode", _I), ("family", _I), ("rel", _D)]
+    _fields_ = [("predicted", _D), ("mode", _I), ("family", _I), ("label", _I), ("rel", _D), ("z", _D),
+                ("flags", ctypes.c_uint)]
 
 
 def _declare(name, restype, *argtypes):
@@ -275,30 +280,35 @@ class Peaks:
 
 
 class FitResult:
-    """values and stderr (dicts by name), rms (relative), residuals (relative, per peak in the
-    order added; NaN where unpaired), unpaired (count), arm (the fitted Arm), summary fields."""
+    """values, stderr and interval (95%, dicts by name), rms (relative), residuals (relative, per
+    peak in the order added; NaN where unpaired), unpaired (count), dof, scale, arm (the fitted
+    Arm)."""
 
     def __init__(self, fit_handle, npeaks):
         s = _FitSummary()
         _fit_summary(fit_handle, ctypes.byref(s))
-        self.values, self.stderr = {}, {}
+        self.values, self.stderr, self.interval = {}, {}, {}
         for j in range(_fit_nfree(fit_handle)):
             p = _Param()
             _fit_param(fit_handle, j, ctypes.byref(p))
             self.values[p.name.decode()] = p.value
             self.stderr[p.name.decode()] = p.se
+            self.interval[p.name.decode()] = (p.ci_low, p.ci_high)
         self.rms = s.after.rms
         self.rms_before = s.before.rms
         self.unpaired = s.after.unpaired
         self.evaluations = s.evaluations
+        self.dof = s.dof
+        self.scale = s.scale
         res = _fit_residuals(fit_handle, 1)
         self.residuals = np.array([res[k].rel if res[k].mode else np.nan for k in range(npeaks)])
         self.modes = np.array([res[k].mode for k in range(npeaks)], dtype=int)
         self.arm = Arm(_handle=_arm_copy(_fit_arm(fit_handle)))
 
 
-def fit(arm, peaks, free=("k", "kt", "m", "jtip"), starts=20, seed=1, bounds=None, algorithm=None, threads=0):
-    """Fit the free parameters of arm to the peaks; returns a FitResult. bounds: {name: (lo, hi)}."""
+def fit(arm, peaks, free=("k", "kt", "m", "jtip"), starts=0, seed=1, bounds=None, algorithm=None, threads=0):
+    """Fit the free parameters of arm to the peaks; returns a FitResult. bounds: {name: (lo, hi)};
+    starts 0 is the library's default multi-start (8 per free parameter, at least 32)."""
     f = _fit_new(arm._h, peaks._h)
     if not f:
         raise Error("the peaks' joint count differs from the arm's")

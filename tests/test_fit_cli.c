@@ -67,6 +67,21 @@ struct params {
     int has_se[MAX_PARAMS]; /* stderr is a finite number (not empty or "undetermined") */
 };
 
+/* The interface's columns first; columns added at the end (the interface allows them, e.g.
+ * ci_low,ci_high) are fine. */
+static int header_starts(const char *head, const char *want)
+{
+    size_t n = strlen(want);
+    return !strncmp(head, want, n) && (head[n] == '\0' || head[n] == ',');
+}
+
+static size_t header_fields(const char *head)
+{
+    size_t n = 1;
+    for (; *head; head++) n += *head == ',';
+    return n;
+}
+
 /* Reads a --params-out file; checks its header and that every field but stderr is a number. */
 static int read_params(struct run *r, const char *what, const char *path, struct params *p)
 {
@@ -77,15 +92,16 @@ static int read_params(struct run *r, const char *what, const char *path, struct
         return 0;
     char head[256];
     first_line(text, head, sizeof head);
-    int ok = CHECK(r, !strcmp(head, PARAMS_HEADER), "%s: %s header \"%s\", want \"%s\"", what,
+    int ok = CHECK(r, header_starts(head, PARAMS_HEADER), "%s: %s header \"%s\", want \"%s\" first", what,
                    path, head, PARAMS_HEADER);
+    size_t nfields = header_fields(head);
     ok &= CHECK(r, !has_nonfinite_token(text), "%s: NaN or inf in %s:\n%s", what, path, text);
     struct csv c;
     csv_parse(&c, text);
     for (size_t i = 1; i < c.n && p->n < MAX_PARAMS; i++) {
         size_t k = p->n;
         snprintf(p->name[k], sizeof p->name[k], "%s", csv_get(&c, i, 0));
-        int row_ok = c.rows[i].n == 6;
+        int row_ok = c.rows[i].n == nfields;
         row_ok &= parse_num(csv_get(&c, i, 1), &p->value[k]);
         row_ok &= parse_num(csv_get(&c, i, 3), &p->initial[k]);
         row_ok &= parse_num(csv_get(&c, i, 4), &p->lower[k]);
@@ -145,8 +161,9 @@ static size_t read_resid(struct run *r, const char *what, const char *path, stru
         return 0;
     char head[256];
     first_line(text, head, sizeof head);
-    CHECK(r, !strcmp(head, RESID_HEADER), "%s: %s header \"%s\", want \"%s\"", what, path, head,
+    CHECK(r, header_starts(head, RESID_HEADER), "%s: %s header \"%s\", want \"%s\" first", what, path, head,
           RESID_HEADER);
+    size_t nfields = header_fields(head);
     CHECK(r, !has_nonfinite_token(text), "%s: NaN or inf in %s", what, path);
     struct csv c;
     csv_parse(&c, text);
@@ -156,7 +173,7 @@ static size_t read_resid(struct run *r, const char *what, const char *path, stru
         memset(x, 0, sizeof *x);
         snprintf(x->config, sizeof x->config, "%s", csv_get(&c, i, 0));
         snprintf(x->family, sizeof x->family, "%s", csv_get(&c, i, 4));
-        int ok = c.rows[i].n == 9;
+        int ok = c.rows[i].n == nfields;
         for (long j = 0; j < 3; j++)
             ok &= parse_num(csv_get(&c, i, 1 + j), &x->th[j]);
         ok &= parse_num(csv_get(&c, i, 5), &x->measured);
@@ -1585,7 +1602,8 @@ static char *make_variant(enum variant_kind kind, const char *plain)
     return strdup(plain);
 }
 
-#define REF_FIT_ARGS "--bound", "jtip=0:0.1", "--starts", "4", "--seed", "1"
+/* the default multi-start: a pinned variant's global basin draws ~1 start in 5, too few for 4 starts */
+#define REF_FIT_ARGS "--bound", "jtip=0:0.1", "--seed", "1"
 
 static void test_accepted_inputs(void **state)
 {

@@ -351,7 +351,9 @@ static void test_bad_settings(void **state)
     EXPECT(ident_fit_set_bounds(f, "k", -1, 2) == IDENT_EVALUE, "a negative stiffness bound");
     EXPECT(ident_fit_set_bounds(f, "m", 0.1, 2) == IDENT_ENAME, "bounds of a parameter that is not free");
     EXPECT(ident_fit_set_algorithm(f, "simplex2") == IDENT_ENAME, "unknown algorithm");
-    EXPECT(ident_fit_set_starts(f, 0) == IDENT_EVALUE, "0 starts");
+    EXPECT(ident_fit_set_starts(f, -1) == IDENT_EVALUE, "-1 starts");
+    EXPECT(ident_fit_set_starts(f, IDENT_STARTS_AUTO) == IDENT_OK && ident_fit_get_starts(f) == 32,
+           "the automatic number of starts for one parameter: %d", ident_fit_get_starts(f));
     EXPECT(ident_fit_get_summary(f, &(ident_fit_summary){ 0 }) == IDENT_ESTATE, "no summary before a run");
     EXPECT(ident_fit_residuals(f, 1) == NULL, "no residuals before a run");
     ident_fit_free(f);

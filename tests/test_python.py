@@ -72,17 +72,19 @@ try:
 except flexid.Error as e:
     check("3-joint" in str(e), f"two angles for three joints raise: {e}")
 
-# Table 3 from Python: the program's committed optimum (fits/table3.fit: 20 starts, seed 1)
+# Table 3 from Python: the program's committed optimum (fits/table3.fit: the default starts, seed 1)
 peaks = flexid.Peaks(3)
 with open("datasets/table3.csv") as fp:
     for r in csv.DictReader(line for line in fp if not line.startswith("#")):
         peaks.add(r["config"], [r["theta1_deg"], r["theta2_deg"], r["theta3_deg"]], float(r["freq"]),
                   family=r["family"], locks=[int(j) for j in r["lock"].split()])
-res = flexid.fit(arm, peaks, free=("k", "kt", "m", "jtip"), starts=20, seed=1, bounds={"jtip": (0, 0.1)})
+res = flexid.fit(arm, peaks, free=("k", "kt", "m", "jtip"), seed=1, bounds={"jtip": (0, 0.1)})
 check(len(peaks) == 11 and res.unpaired == 0 and abs(res.rms - 0.0776) < 5e-4,
       f"Table 3 from Python: RMS {100 * res.rms:.2f}%, {res.unpaired} unpaired")
-check(abs(res.values["k"] - 0.87430937) < 1e-6 and abs(res.values["jtip"] - 0.047521193) < 1e-7,
-      f"the program's optimum: k {res.values['k']:.8f}, jtip {res.values['jtip']:.9f}")
+with open("fits/table3.params.csv") as fp:
+    committed = {r["name"]: float(r["value"]) for r in csv.DictReader(fp)}
+check(all(abs(res.values[n] / committed[n] - 1) < 1e-6 for n in committed),
+      f"the program's committed optimum (fits/table3.params.csv): k {res.values['k']:.8f} / {committed['k']:.8f}")
 check(abs(res.arm["k"] - res.values["k"]) < 1e-15 and np.all(np.isfinite(res.residuals)),
       "the fitted arm and the residuals come back")
 print(f"{passed} passed, {failed} failed")

@@ -134,12 +134,23 @@ double ident_pair(const ident_data *d, int c, const double *meas, const double *
 
 /* ---------------------------------------------------------------- residuals */
 
+/* Flags of a peak in a fit's result. */
+enum {
+    IDENT_PEAK_IGNORED = 1,    /* family x: kept in the data, never paired */
+    IDENT_PEAK_UNPAIRED = 2,   /* no model mode took it */
+    IDENT_PEAK_OUTLIER = 4     /* its standardized residual fails the outlier test */
+};
+
 /* The outcome of one peak at a parameter point. */
 typedef struct {
     double predicted;    /* frequency of the paired model mode, in the peak's unit; 0 unpaired */
     int mode;            /* 1-based model mode, 0 if unpaired (or ignored) */
     flex_family family;  /* family of the paired mode */
+    int label;           /* engineers' number of the mode within its family, rigid modes not
+                            counted: T<label> or R<label>; 0 if unpaired */
     double rel;          /* (predicted - measured) / measured; 0 if unpaired */
+    double z;            /* standardized residual (after a fit; NAN where none) */
+    unsigned flags;      /* IDENT_PEAK_ bits (after a fit) */
 } ident_residual;
 
 typedef struct {
@@ -154,6 +165,11 @@ typedef struct {
 ident_status ident_residuals(const flex_arm *arm, const ident_data *d, ident_residual *res,
                              ident_summary *sum, char *msg);
 
+/* The engineers' label of mode m among nmodes of one evaluation (freq and family as flex_freqs
+ * and flex_families give them): its number within its family with the rigid modes left out,
+ * 0 for a rigid mode. */
+int ident_mode_label(int nmodes, const double *freq, const flex_family *family, int m);
+
 /* ---------------------------------------------------------------- the fit */
 
 /* A fit: the arm with its initial values, the data, which parameters are free and how to
@@ -165,18 +181,25 @@ typedef struct ident_fit_s ident_fit;
 ident_fit *ident_fit_new(const flex_arm *arm, const ident_data *d);
 void ident_fit_free(ident_fit *f);
 const char *ident_fit_errmsg(const ident_fit *f);
+/* A new fit of other data (or d = NULL: the same) with this fit's arm at its initial values
+ * and all of its settings: the start of a cross-validation fold or a bootstrap replicate. */
+ident_fit *ident_fit_clone(const ident_fit *f, const ident_data *d);
 
 /* Free a named parameter, with default bounds from its initial value v: [v/20, 20 v] on a log
- * scale for v > 0, [0, 1] linear for v = 0. IDENT_ENAME unknown, IDENT_EVALUE given twice,
- * IDENT_ELIMIT beyond IDENT_MAX_FREE. */
+ * scale for v > 0, [0, 1] linear for v = 0. IDENT_ENAME unknown, IDENT_EVALUE given twice or
+ * not finite (a rigid drive, say: give it a value first), IDENT_ELIMIT beyond IDENT_MAX_FREE. */
 ident_status ident_fit_add_free(ident_fit *f, const char *name);
 /* Bounds of a free parameter; a positive lower bound means a log-scale search. Both ends must
  * make a physical arm (IDENT_EVALUE otherwise, with the model's reason). */
 ident_status ident_fit_set_bounds(ident_fit *f, const char *name, double lower, double upper);
 
-/* Search settings (defaults in brackets). */
+/* Search settings (defaults in brackets). The default number of starts is sized to find the
+ * global optimum of problems like the committed fits: 8 per free parameter, at least 32, at
+ * most 256 (IDENT_STARTS_AUTO); 1 is a single local search from the initial values. No start
+ * lies on a bound: an initial value there is moved 1% of the range inside. */
+enum { IDENT_STARTS_AUTO = 0 };
 ident_status ident_fit_set_algorithm(ident_fit *f, const char *name);   /* [bobyqa] */
-ident_status ident_fit_set_starts(ident_fit *f, int starts);            /* local searches [1] */
+ident_status ident_fit_set_starts(ident_fit *f, int starts);            /* [IDENT_STARTS_AUTO] */
 ident_status ident_fit_set_seed(ident_fit *f, unsigned long seed);      /* [1] */
 ident_status ident_fit_set_threads(ident_fit *f, int threads);          /* [0: one per core] */
 ident_status ident_fit_set_maxeval(ident_fit *f, int maxeval);          /* per search [2000] */
@@ -191,10 +214,11 @@ ident_status ident_fit_set_progress(ident_fit *f, void (*progress)(void *ctx, in
  * point (ident_fit_summary's stopped). */
 ident_status ident_fit_set_cancel(ident_fit *f, int (*cancel)(void *ctx), void *ctx);
 
-/* The settings as they stand: algorithm name, starts, seed. */
+/* The settings as they stand: algorithm name, starts (the number a run makes), seed, loss. */
 const char *ident_fit_get_algorithm(const ident_fit *f);
 int ident_fit_get_starts(const ident_fit *f);
 unsigned long ident_fit_get_seed(const ident_fit *f);
+ident_loss ident_fit_get_loss(const ident_fit *f, double *scale);
 
 /* Algorithm i's name and a line of help (NULL past the last); whether a name is known. */
 const char *ident_algorithm(int i, const char **help);
@@ -218,18 +242,48 @@ typedef struct {
     int log_scale;
     double value;        /* at the optimum (initial before a run) */
     double se;           /* standard error, NAN when not determined */
+    double rel_se;       /* se / |value| (NAN when not determined or value 0) */
+    double ci_low, ci_high;   /* 95% interval: t-quantile at the residual degrees of freedom, on
+                                 the search scale (log-symmetric for log-scale parameters), or
+                                 the profile-likelihood bounds after ident_fit_profile; NAN when
+                                 not determined */
+    int profiled;        /* the interval is a profile-likelihood one */
+    int ci_open;         /* bit 0: the lower end reached the lower bound, bit 1: the upper */
+    int determined;      /* 1; 0 when the parameter does not enter the residuals or only a
+                            combination with others is determined */
 } ident_param;
+
+/* A distinct minimum reached by the starts, best first. */
+typedef struct {
+    double cost, rms;
+    int count;                     /* starts that ended in it */
+    int first_start;               /* the lowest-cost start in it */
+    double value[IDENT_MAX_FREE];  /* its parameters (natural units) */
+    double likelihood_ratio;       /* L(this) / L(best) = (S_best / S)^(n/2) without sigma,
+                                      exp(-(chi2 - chi2_best) / 2) with sigma; 1 for the best */
+} ident_basin;
 
 typedef struct {
     ident_summary before, after;   /* at the initial values and at the optimum */
     int evaluations;                /* model evaluations of the search (configurations x points) */
     int objective_calls;
     int starts;
+    int unconverged;                /* starts that hit maxeval or failed */
     int stopped;                    /* cancelled: the best point found before */
     int nlopt_status;               /* of the best search (NLopt's nlopt_result) */
     int best_start;                 /* 0 = the initial point */
-    int rank;                       /* singular values above 1e-6 of the largest */
-    int dof;                        /* paired peaks - free parameters */
+    int rank;                       /* determined directions (singular values above 1e-6 of the
+                                       largest) */
+    int dof;                        /* paired peaks - determined directions */
+    int has_sigma;                  /* every paired peak has a sigma: chi-square statistics */
+    double chi2, chi2_p;            /* with sigma: sum of squared weighted residuals and its
+                                       p-value at dof (NAN without) */
+    double scale;                   /* residual scale: RMS relative residual per degree of
+                                       freedom without sigma (robust: from the MAD), the
+                                       square root of chi2/dof with sigma */
+    double t_quantile;              /* the t-quantile of the 95% intervals */
+    int outliers, config_outliers;  /* peaks and configurations flagged */
+    double aicc, bic;               /* information criteria of the fit (docs/cli.md, compare) */
 } ident_fit_summary;
 
 int ident_fit_nfree(const ident_fit *f);
@@ -237,14 +291,21 @@ ident_status ident_fit_param(const ident_fit *f, int j, ident_param *out);
 ident_status ident_fit_get_summary(const ident_fit *f, ident_fit_summary *out);
 /* The arm at the optimum (at the initial values before a run); owned by the fit. */
 const flex_arm *ident_fit_arm(const ident_fit *f);
-/* Residuals per peak (ident_data_npeaks entries) before and after the fit; NULL before a run. */
+/* Residuals per peak (ident_data_npeaks entries) before and after the fit; NULL before a run.
+ * After the fit they carry standardized residuals and flags. */
 const ident_residual *ident_fit_residuals(const ident_fit *f, int after);
+/* Whether configuration c's residuals stand out together (a chi-square test of its
+ * standardized residuals, Bonferroni over the configurations); 0 before a run. */
+int ident_fit_config_flagged(const ident_fit *f, int c);
 /* Correlations (nfree x nfree; NAN where not determined), singular values (nfree) of the
  * weighted sensitivity matrix d(residual)/d(ln p) and its right singular vectors (columns,
  * nfree x nfree). NULL before a run. */
 const double *ident_fit_correlations(const ident_fit *f);
 const double *ident_fit_singular_values(const ident_fit *f);
 const double *ident_fit_singular_vectors(const ident_fit *f);
+/* The distinct minima of the run. */
+int ident_fit_nbasins(const ident_fit *f);
+ident_status ident_fit_basin(const ident_fit *f, int i, ident_basin *out);
 
 /* ---------------------------------------------------------------- diagnosis */
 
@@ -253,11 +314,19 @@ typedef enum {
     IDENT_DIAG_STOPPED,        /* cancelled: best point found before the stop */
     IDENT_DIAG_NLOPT,          /* the best search ended in an NLopt failure (value: status) */
     IDENT_DIAG_UNPAIRED,       /* count peaks could not be paired */
-    IDENT_DIAG_NO_DOF,         /* no more paired peaks than free parameters */
-    IDENT_DIAG_COMBINATION,    /* the data (hardly, value > 1e-6) determine the combination vec
-                                  (singular value ratio in value) */
+    IDENT_DIAG_NO_DOF,         /* no more paired peaks than determined directions */
+    IDENT_DIAG_NOT_ENTER,      /* param[0] does not enter the residuals (zero sensitivity) */
+    IDENT_DIAG_COMBINATION,    /* only a combination is determined: the data (hardly, value >
+                                  1e-6) determine the direction vec (singular value ratio) */
     IDENT_DIAG_CORRELATED,     /* param[0] and param[1] correlate (value) beyond 0.95 */
-    IDENT_DIAG_AT_BOUND        /* param[0] at its lower (count 0) or upper (count 1) bound */
+    IDENT_DIAG_LARGE_SE,       /* param[0]'s relative standard error (value) is above 25% */
+    IDENT_DIAG_AT_BOUND,       /* param[0] at its lower (count 0) or upper (count 1) bound */
+    IDENT_DIAG_BASIN,          /* basin count (1-based) is not significantly worse: its
+                                  likelihood ratio (value) is at least 0.05 */
+    IDENT_DIAG_FEW_STARTS,     /* only count starts (fraction value) reached the best minimum */
+    IDENT_DIAG_MISFIT,         /* with sigma: chi-square p-value (value) below 0.01 */
+    IDENT_DIAG_OUTLIERS,       /* count peaks flagged as outliers */
+    IDENT_DIAG_CONFIG_OUTLIERS /* count configurations whose residuals stand out */
 } ident_diag_kind;
 
 typedef struct {
@@ -270,6 +339,92 @@ typedef struct {
 
 int ident_fit_ndiag(const ident_fit *f);
 ident_status ident_fit_diag(const ident_fit *f, int i, ident_diag *out);
+
+/* The verdict, one word for the whole result, the first that applies in this order. */
+typedef enum {
+    IDENT_VERDICT_UNDETERMINED,    /* parameters not determined (does not enter, combination) */
+    IDENT_VERDICT_BASIN,           /* another minimum is as good */
+    IDENT_VERDICT_MISFIT,          /* misfit beyond the noise (chi-square), or outliers */
+    IDENT_VERDICT_GOOD             /* a good fit */
+} ident_verdict;
+
+ident_verdict ident_fit_verdict(const ident_fit *f);
+
+/* ---------------------------------------------------------------- what to trust */
+
+/* Leave-one-configuration-out cross-validation: every fold refitted from the fit's initial
+ * values with all its settings (fresh starts, never the full-data optimum), without its
+ * configuration, which it then predicts. Needs a finished run. */
+ident_status ident_fit_cv(ident_fit *f);
+
+typedef struct {
+    double rms;          /* RMS relative residual of the held-out peaks that paired (NAN if none) */
+    int peaks, unpaired; /* held-out peaks, and how many of them no mode of the fold's model took */
+    int failed;          /* the fold's fit failed */
+    double value[IDENT_MAX_FREE];   /* the fold's parameters */
+} ident_cv_fold;
+
+typedef struct {
+    int folds;
+    double rms;                  /* over all held-out peaks, an unpaired one counting as a 100%
+                                    residual (the honest figure) */
+    double rms_paired;           /* over the held-out peaks that paired */
+    int peaks, unpaired;
+    double spread_min[IDENT_MAX_FREE], spread_max[IDENT_MAX_FREE], spread_sd[IDENT_MAX_FREE];
+} ident_cv_summary;
+
+ident_status ident_fit_cv_summary(const ident_fit *f, ident_cv_summary *out);
+ident_status ident_fit_cv_fold(const ident_fit *f, int c, ident_cv_fold *out);
+/* Held-out residuals (npeaks entries: each peak predicted by the fold that left its
+ * configuration out); NULL before ident_fit_cv. */
+const ident_residual *ident_fit_cv_residuals(const ident_fit *f);
+
+/* Profile-likelihood 95% intervals: each parameter stepped away from the optimum, the others
+ * refitted, to where the cost reaches S_min (1 + t^2 / dof) (S_min + t^2 with sigma); ends at
+ * a bound are marked open. Replaces the intervals of ident_fit_param. */
+ident_status ident_fit_profile(ident_fit *f);
+
+/* Parametric bootstrap: n data sets made from the fitted model at the same configurations
+ * with the estimated noise (sigma, or the residual scale), each refitted from the optimum;
+ * replicates spread over the threads, seeded. */
+ident_status ident_fit_bootstrap(ident_fit *f, int n);
+
+typedef struct {
+    int replicates, failed;
+    double mean[IDENT_MAX_FREE], sd[IDENT_MAX_FREE];
+    double q025[IDENT_MAX_FREE], q975[IDENT_MAX_FREE];
+} ident_bootstrap_summary;
+
+ident_status ident_fit_bootstrap_summary(const ident_fit *f, ident_bootstrap_summary *out);
+
+/* Information criteria of a least-squares fit with n residuals (peaks not ignored, unpaired
+ * ones at their penalty), cost S and p determined parameters: -2 ln L = n ln(S/n) without
+ * sigma, S with it; AICc = -2 ln L + 2p + 2p(p+1)/(n-p-1), BIC = -2 ln L + p ln n (NAN when
+ * n - p - 1 <= 0). */
+void ident_information_criteria(int n, int p, double cost, int has_sigma, double *aicc, double *bic);
+
+/* ---------------------------------------------------------------- sensitivities and design */
+
+/* d ln f_m / d ln p_j of every mode m of the workspace's last evaluation (made with
+ * FLEX_WANT_SHAPES) for the parameters index[nparam] of its arm: out[m + nmodes * j]; 0 for
+ * rigid modes and for a parameter at 0. From the eigenvalue sensitivities. */
+ident_status ident_log_sensitivities(flex_ws *ws, int nparam, const int *index, double *out, char *msg);
+
+/* A D-optimal test design: from ncand candidate configurations (deg[ncand * njoints], locks
+ * per candidate), choose count of them (distinct) that maximize the determinant of the
+ * Fisher information of the free parameters, each candidate contributing every flexible mode
+ * of `family` ('t', 'r' or 0 for both) with a relative frequency noise of noise_rel, at the
+ * arm's current values. Greedy choice, then exchanges until none improves. chosen[count]
+ * receives candidate indices. */
+ident_status ident_design(const flex_arm *arm, int nfree, const int *index, int ncand, const double *deg,
+                          const unsigned *locks, char family, double noise_rel, int count, int *chosen,
+                          char *msg);
+/* The predicted relative standard errors (rel_se[nfree], NAN where not determined),
+ * correlations (corr[nfree * nfree]) and log10 of the information's determinant of a design
+ * of n configurations. */
+ident_status ident_design_predict(const flex_arm *arm, int nfree, const int *index, int n, const double *deg,
+                                  const unsigned *locks, char family, double noise_rel, double *rel_se,
+                                  double *corr, double *log10_det, char *msg);
 
 /* ---------------------------------------------------------------- measured sweeps and peaks */
 
