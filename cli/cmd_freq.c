@@ -124,11 +124,11 @@ static void print_header(const freq_run *r)
     if (r->o->csv) {
         printf("config");
         fio_angle_header(stdout, r->njoints);
-        printf(",mode,family,freq%s\n", r->tracker ? ",track" : "");
+        printf(",mode,family,freq%s,mode_label\n", r->tracker ? ",track" : "");
     } else {
         printf("%-10s", "config");
         for (int j = 0; j < r->njoints; j++) printf(" %9s%d", "theta", j + 1);
-        printf(" %5s %6s %14s%s\n", "mode", "family", ident_unit_name(r->o->unit), r->tracker ? "  track" : "");
+        printf(" %5s %5s %6s %14s%s\n", "mode", "label", "family", ident_unit_name(r->o->unit), r->tracker ? "  track" : "");
     }
 }
 
@@ -145,20 +145,23 @@ static int run_config(freq_run *r, const char *id, const double *deg, unsigned l
         return cli_fail(EXIT_COMPUTE, "config %s: mode tracking failed", id);
     const double *freq = flex_freqs(r->ws);
     const flex_family *family = flex_families(r->ws);
-    for (int m = 0; m < flex_nmodes(r->ws); m++) {
+    int nm = flex_nmodes(r->ws);
+    for (int m = 0; m < nm; m++) {
         double f = freq[m] * r->unit;
-        char fam = (char)family[m];
+        char fam = (char)family[m], label[8] = "-";
+        int l = ident_mode_label(nm, freq, family, m);   /* T1, R2: rigid modes not counted */
+        if (l > 0 && l <= FLEX_MAX_COORDS) snprintf(label, sizeof label, "%c%d", fam == 't' ? 'T' : 'R', l);
         if (r->keep && keep_mode(r, f, r->ids[m], fam)) return cli_error("out of memory");
         if (r->o->csv) {
             fio_csv_field(stdout, id);
             for (int j = 0; j < r->njoints; j++) printf(",%.10g", deg[j]);
             printf(",%d,%c,%.10g", m + 1, fam, f);
             if (r->tracker) printf(",%d", r->ids[m]);
-            putchar('\n');
+            printf(",%s\n", l > 0 ? label : "");
         } else {
             printf("%-10s", id);
             for (int j = 0; j < r->njoints; j++) printf(" %10.4f", deg[j]);
-            printf(" %5d %6c %14.6f", m + 1, fam, f);
+            printf(" %5d %5s %6c %14.6f", m + 1, label, fam, f);
             if (r->tracker) printf("  %5d", r->ids[m]);
             if (f < 0) printf("  unstable: growth rate %.6f", -f);
             putchar('\n');

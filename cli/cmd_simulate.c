@@ -10,14 +10,17 @@
 #include <string.h>
 
 static const char simulate_usage[] =
-    "usage: flexid simulate [--arm FILE] [--set NAME=VALUE]... [--configs N] [--seed S]\n"
-    "                       [--noise REL] [--family t|r|tr] [--lock J[,J...]] [--out FILE]\n"
+    "usage: flexid simulate [--arm FILE] [--set NAME=VALUE]... [--configs N | --at-configs FILE]\n"
+    "                       [--seed S] [--noise REL] [--family t|r|tr] [--lock J[,J...]]\n"
+    "                       [--out FILE]\n"
     "\n"
     "Writes measured-peaks CSV (the input of `flexid fit`) predicted by the model at N random\n"
-    "configurations: every flexible mode of the chosen families, each frequency multiplied by\n"
-    "(1 + REL * a standard normal number), with sigma = REL * freq. Angles: joint 1 uniform in\n"
-    "[-180, 180] deg, the others in [-150, 150] deg, rounded to 1e-4 deg. Defaults: 8\n"
-    "configurations, seed 1, noise 0, both families. --out writes the file atomically.\n"
+    "configurations, or at those of a configurations CSV (config,theta1_deg,...[,lock]; its lock\n"
+    "column adds to --lock): every flexible mode of the chosen families, each frequency\n"
+    "multiplied by (1 + REL * a standard normal number), with sigma = REL * freq (REL at most\n"
+    "0.1, so that no frequency turns negative). Random angles: joint 1 uniform in [-180, 180]\n"
+    "deg, the others in [-150, 150] deg, rounded to 1e-4 deg. Defaults: 8 configurations, seed\n"
+    "1, noise 0, both families. --out writes the file atomically.\n"
     "\n"
     "       flexid simulate --sweep --at TH1,TH2,TH3 --input tauJ --output NAME [--zeta Z]\n"
     "                       [--from W0] [--to W1] [--points N] [--noise REL] [--seed S]\n"
@@ -29,7 +32,7 @@ static const char simulate_usage[] =
     "noise added to the phase.\n";
 
 enum { OPT_NCONF = 2200, OPT_SEED, OPT_NOISE, OPT_FAMILY, OPT_OUT, OPT_SWEEP, OPT_INPUT, OPT_OUTPUT,
-       OPT_ZETA, OPT_FROM, OPT_TO, OPT_POINTS };
+       OPT_ZETA, OPT_FROM, OPT_TO, OPT_POINTS, OPT_AT_CONFIGS };
 
 typedef struct {
     int sweep;
@@ -112,7 +115,7 @@ typedef struct {
     long nconf;
     unsigned long long seed;
     double noise;
-    const char *families, *out_path;
+    const char *families, *out_path, *at_configs;
     sweep_args sa;
 } simulate_args;
 
@@ -137,6 +140,7 @@ static int simulate_option(void *ctx, int id, const char *arg)
         a->families = arg;
         return 0;
     case OPT_OUT: a->out_path = arg; return 0;
+    case OPT_AT_CONFIGS: a->at_configs = arg; return 0;
     case OPT_SWEEP: a->sa.sweep = 1; return 0;
     case OPT_INPUT: a->sa.input = arg; return 0;
     case OPT_OUTPUT: a->sa.output = arg; return 0;
@@ -167,13 +171,13 @@ int cmd_simulate(int argc, char **argv)
         { "sweep", no_argument, NULL, OPT_SWEEP }, { "input", required_argument, NULL, OPT_INPUT },
         { "output", required_argument, NULL, OPT_OUTPUT }, { "zeta", required_argument, NULL, OPT_ZETA },
         { "from", required_argument, NULL, OPT_FROM }, { "to", required_argument, NULL, OPT_TO },
-        { "points", required_argument, NULL, OPT_POINTS },
+        { "points", required_argument, NULL, OPT_POINTS }, { "at-configs", required_argument, NULL, OPT_AT_CONFIGS },
         { NULL, 0, NULL, 0 }
     };
     static const cli_command cmd = { "simulate", simulate_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK | CO_UNIT,
                                      options, simulate_option, 0, 0 };
     cli_model_opts o;
-    simulate_args a = { 8, 1, 0, "tr", NULL, { 0, NULL, NULL, 0.01, 0, 0, 2000, argc, argv } };
+    simulate_args a = { 8, 1, 0, "tr", NULL, NULL, { 0, NULL, NULL, 0.01, 0, 0, 2000, argc, argv } };
     int first, pr = cli_parse(argc, argv, &cmd, &o, &a, &first);
     if (pr >= 0) return pr;
     long nconf = a.nconf;
@@ -183,11 +187,12 @@ int cmd_simulate(int argc, char **argv)
     sweep_args sa = a.sa;
     if (!sa.sweep && (o.at || sa.input || sa.output || o.unit_given))
         return cli_error("simulate: --at, --input, --output and --unit go with --sweep");
+    if (sa.sweep && a.at_configs) return cli_error("simulate: --at-configs makes peaks, not a sweep");
     flex_arm *arm = cli_load_arm(&o);
     if (!arm) return EXIT_USAGE;
     int rc = EXIT_OK, nj = flex_arm_njoints(arm);
     unsigned locks = 0;
-    char err[512];
+    char err[FIO_ERRLEN];
     flex_ws *ws = flex_ws_new(arm);
     cli_out out = { 0 };
     FILE *fp = stdout;
@@ -203,9 +208,14 @@ int cmd_simulate(int argc, char **argv)
         goto finish;
     }
     print_provenance(fp, "measured peaks", argc, argv, arm);
-    fprintf(fp, "# arm: %s; configs=%ld seed=%llu noise=%g (relative, normal) families=%s lock=%s\n",
-            o.arm_path ? o.arm_path : "built-in reference arm", nconf, seed, noise, families,
-            o.lock ? o.lock : "none");
+    if (a.at_configs)
+        fprintf(fp, "# arm: %s; configurations of %s seed=%llu noise=%g (relative, normal) families=%s lock=%s\n",
+                o.arm_path ? o.arm_path : "built-in reference arm", a.at_configs, seed, noise, families,
+                o.lock ? o.lock : "none");
+    else
+        fprintf(fp, "# arm: %s; configs=%ld seed=%llu noise=%g (relative, normal) families=%s lock=%s\n",
+                o.arm_path ? o.arm_path : "built-in reference arm", nconf, seed, noise, families,
+                o.lock ? o.lock : "none");
     fprintf(fp, "# frequencies in model units (multiples of omega = %.10g rad/s)\nconfig", flex_arm_omega(arm));
     fio_angle_header(fp, nj);
     fprintf(fp, ",family,freq,sigma,lock\n");
@@ -213,23 +223,41 @@ int cmd_simulate(int argc, char **argv)
     fio_format_locks(locks, nj, lockcol, sizeof lockcol);
 
     ident_sim *sim = ident_sim_new(arm, seed, noise, families, locks);
+    fio_configs *at = NULL;
     if (!sim) { rc = cli_error("out of memory"); goto finish; }
-    for (long i = 0; i < nconf && rc == EXIT_OK; i++) {
+    if (a.at_configs && fio_configs_open(a.at_configs, nj, &at, err)) { rc = cli_error("%s", err); ident_sim_free(sim); goto finish; }
+    for (long i = 0; (at || i < nconf) && rc == EXIT_OK; i++) {
         double deg[FLEX_MAX_JOINTS];
         ident_peak pk[FLEX_MAX_COORDS];
         int np;
-        if (ident_sim_next(sim, deg, pk, &np) != IDENT_OK) {
-            rc = cli_fail(EXIT_COMPUTE, "configuration %ld: %s", i + 1, ident_sim_errmsg(sim));
+        char id[IDENT_IDLEN + 8];
+        ident_status st;
+        if (at) {   /* the given configurations, each with its locks */
+            const char *cid;
+            unsigned rl;
+            int got = fio_configs_next(at, &cid, deg, &rl, err);
+            if (got == 0) break;
+            if (got < 0) { rc = cli_error("%s", err); break; }
+            snprintf(id, sizeof id, "%.*s", IDENT_IDLEN - 1, cid);
+            st = ident_sim_at(sim, deg, rl | locks, pk, &np);
+            fio_format_locks(rl | locks, nj, lockcol, sizeof lockcol);
+        } else {
+            snprintf(id, sizeof id, "s%ld", i + 1);
+            st = ident_sim_next(sim, deg, pk, &np);
+        }
+        if (st != IDENT_OK) {
+            rc = cli_fail(EXIT_COMPUTE, "configuration %s: %s", id, ident_sim_errmsg(sim));
             break;
         }
         for (int k = 0; k < np; k++) {
-            fprintf(fp, "s%ld", i + 1);
+            fio_csv_field(fp, id);
             for (int j = 0; j < nj; j++) fprintf(fp, ",%.4f", deg[j]);
             fprintf(fp, ",%c,%.10g,", pk[k].family, pk[k].freq);
             if (noise > 0) fprintf(fp, "%.6g", pk[k].sigma);
             fprintf(fp, ",%s\n", lockcol);
         }
     }
+    fio_configs_close(at);
     ident_sim_free(sim);
 finish:
     if (out_path) {

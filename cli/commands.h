@@ -11,5 +11,8 @@ int cmd_simulate(int argc, char **argv);
 int cmd_bode(int argc, char **argv);
 int cmd_peaks(int argc, char **argv);
 int cmd_map(int argc, char **argv);
+int cmd_compare(int argc, char **argv);
+int cmd_design(int argc, char **argv);
+int cmd_sensitivity(int argc, char **argv);
 
 #endif

@@ -233,11 +233,12 @@ static void print_goodness(FILE *fp, const ident_fit *f, const ident_fit_summary
 
 static void print_parameters(FILE *fp, const ident_fit *f, const ident_fit_summary *s)
 {
-    int nf = ident_fit_nfree(f), profiled = 0;
+    int nf = ident_fit_nfree(f), profiled = 0, open = 0;
     for (int j = 0; j < nf; j++) {
         ident_param p;
         ident_fit_param(f, j, &p);
         profiled |= p.profiled;
+        open |= p.ci_open;
     }
     fprintf(fp, "\nParameters (95%% intervals: %s)\n", profiled ? "profile likelihood"
             : s->has_sigma ? "normal quantile, sigma taken as known" : "t-quantile at the residual degrees of freedom");
@@ -256,7 +257,7 @@ static void print_parameters(FILE *fp, const ident_fit *f, const ident_fit_summa
         } else fprintf(fp, "%27s", "-");
         fprintf(fp, " %12.6g %12.6g %12.6g\n", p.initial, p.lower, p.upper);
     }
-    if (profiled) fprintf(fp, "an end written ( or ) reached the bound before the cost rose far enough: the data do not close it\n");
+    if (open) fprintf(fp, "an end written ( or ) reached the bound before the cost rose far enough: the data do not close it\n");
 }
 
 static void print_basins(FILE *fp, const ident_fit *f, const ident_fit_summary *s)

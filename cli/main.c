@@ -18,6 +18,9 @@ static const struct {
     { "bode", cmd_bode, "frequency response from a joint torque, table, CSV or plot" },
     { "peaks", cmd_peaks, "resonance peaks of a measured swept-sine response, as fit input" },
     { "map", cmd_map, "a flexible frequency over a (th2, th3) workspace grid" },
+    { "compare", cmd_compare, "model structures side by side: RMS, cross-validation, AICc, BIC" },
+    { "design", cmd_design, "the test configurations that determine the parameters best" },
+    { "sensitivity", cmd_sensitivity, "d ln f / d ln p of every mode at configurations" },
 };
 enum { NCOMMANDS = sizeof commands / sizeof commands[0] };
 
@@ -27,7 +30,7 @@ static void usage(FILE *to)
           "       flexid --version\n\n"
           "Models a lumped flexible serial arm (default: the reference arm of the paper,\n"
           "normalized units), computes its modes and calibrates it against measured peaks.\n\ncommands:\n", to);
-    for (int i = 0; i < NCOMMANDS; i++) fprintf(to, "  %-9s %s\n", commands[i].name, commands[i].summary);
+    for (int i = 0; i < NCOMMANDS; i++) fprintf(to, "  %-12s %s\n", commands[i].name, commands[i].summary);
 }
 
 /* Edit distance (insertions, deletions, substitutions, adjacent swaps) of two short words. */

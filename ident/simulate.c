@@ -12,6 +12,7 @@
 struct ident_sim_s {
     const flex_arm *arm;
     flex_ws *ws;
+    unsigned locks;
     uint64_t state;
     double noise;
     char families[3];
@@ -32,6 +33,7 @@ ident_sim *ident_sim_new(const flex_arm *arm, unsigned long long seed, double no
     s->state = (uint64_t)seed;
     s->noise = noise;
     memcpy(s->families, families, strlen(families) + 1);
+    s->locks = locks;
     if (!s->ws || flex_ws_set_locks(s->ws, locks) != FLEX_OK) {
         ident_sim_free(s);
         return NULL;
@@ -48,17 +50,12 @@ void ident_sim_free(ident_sim *s)
 
 const char *ident_sim_errmsg(const ident_sim *s) { return s ? s->errmsg : ""; }
 
-ident_status ident_sim_next(ident_sim *s, double *deg, ident_peak *peaks, int *npeaks)
+/* The peaks at deg with the workspace's locks. */
+static ident_status peaks_at(ident_sim *s, const double *deg, ident_peak *peaks, int *npeaks)
 {
-    if (!s || !deg || !peaks || !npeaks) return IDENT_EINVAL;
-    s->errmsg[0] = '\0';
     int nj = flex_arm_njoints(s->arm);
     double th[FLEX_MAX_JOINTS];
-    for (int j = 0; j < nj; j++) {
-        double span = j == 0 ? 180 : 150;
-        deg[j] = (double)(long)((ident_rng_uniform(&s->state) * 2 - 1) * span * 1e4) / 1e4;
-        th[j] = deg[j] * FLEX_DEG;
-    }
+    for (int j = 0; j < nj; j++) th[j] = deg[j] * FLEX_DEG;
     *npeaks = 0;
     if (flex_eval(s->ws, th, 0) != FLEX_OK) return ident_fail(s->errmsg, IDENT_EMODEL, "%s", flex_ws_errmsg(s->ws));
     const double *freq = flex_freqs(s->ws);
@@ -69,6 +66,28 @@ ident_status ident_sim_next(ident_sim *s, double *deg, ident_peak *peaks, int *n
         peaks[(*npeaks)++] = (ident_peak){ meas, IDENT_UNIT_NORM, s->noise * meas, (char)family[m], 0, 0 };
     }
     return IDENT_OK;
+}
+
+ident_status ident_sim_next(ident_sim *s, double *deg, ident_peak *peaks, int *npeaks)
+{
+    if (!s || !deg || !peaks || !npeaks) return IDENT_EINVAL;
+    s->errmsg[0] = '\0';
+    int nj = flex_arm_njoints(s->arm);
+    for (int j = 0; j < nj; j++) {
+        double span = j == 0 ? 180 : 150;
+        deg[j] = (double)(long)((ident_rng_uniform(&s->state) * 2 - 1) * span * 1e4) / 1e4;
+    }
+    return peaks_at(s, deg, peaks, npeaks);
+}
+
+ident_status ident_sim_at(ident_sim *s, const double *deg, unsigned locks, ident_peak *peaks, int *npeaks)
+{
+    if (!s || !deg || !peaks || !npeaks) return IDENT_EINVAL;
+    s->errmsg[0] = '\0';
+    if (flex_ws_set_locks(s->ws, locks) != FLEX_OK) return ident_fail(s->errmsg, IDENT_EVALUE, "%s", flex_ws_errmsg(s->ws));
+    ident_status st = peaks_at(s, deg, peaks, npeaks);
+    flex_ws_set_locks(s->ws, s->locks);
+    return st;
 }
 
 void ident_sim_noise(int n, double *mag, double *phase_deg, double noise, unsigned long long seed)

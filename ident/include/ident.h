@@ -472,6 +472,9 @@ const char *ident_sim_errmsg(const ident_sim *s);
  * *npeaks of them, in ascending frequency). IDENT_EMODEL with a message when the model fails. */
 ident_status ident_sim_next(ident_sim *s, double *deg, ident_peak *peaks, int *npeaks);
 
+/* The same at a given configuration (deg[njoints], lock bit set replacing the generator's). */
+ident_status ident_sim_at(ident_sim *s, const double *deg, unsigned locks, ident_peak *peaks, int *npeaks);
+
 /* Noise on a computed response, as a measurement adds it: magnitude times |1 + noise z|,
  * phase plus noise z radians (two normal numbers per point, seeded). */
 void ident_sim_noise(int n, double *mag, double *phase_deg, double noise, unsigned long long seed);
