@@ -43,6 +43,7 @@ static const struct {
     struct option opt;
 } common_options[] = {
     { CO_ARM, { "arm", required_argument, NULL, OPT_ARM } },
+    { CO_ARM, { "params-in", required_argument, NULL, OPT_PARAMS_IN } },
     { CO_SET, { "set", required_argument, NULL, OPT_SET } },
     { CO_AT, { "at", required_argument, NULL, OPT_AT } },
     { CO_CONFIGS, { "configs", required_argument, NULL, OPT_CONFIGS } },
@@ -56,6 +57,7 @@ static int common_option(cli_model_opts *o, int id, const char *arg)
 {
     switch (id) {
     case OPT_ARM: o->arm_path = arg; return 0;
+    case OPT_PARAMS_IN: o->params_in = arg; return 0;
     case OPT_SET:
         if (o->nsets == CLI_MAX_SETS) return cli_error("more than %d --set options", CLI_MAX_SETS);
         o->sets[o->nsets++] = arg;
@@ -186,13 +188,30 @@ flex_arm *cli_load_arm_with(const cli_model_opts *o, int nextra, const char *con
         return NULL;
     }
     /* every assignment first, then one check: values that only together make a physical arm
-     * are accepted whatever their order */
-    int n = nextra + o->nsets, index[FIO_SPEC_MAX_SETS + CLI_MAX_SETS];
-    double value[FIO_SPEC_MAX_SETS + CLI_MAX_SETS];
-    char err[FLEX_ERRLEN + 256];
-    for (int i = 0; i < n; i++) {
+     * are accepted whatever their order; a parameters file first, then a spec's sets, --set last */
+    enum { MAXN = FLEX_MAX_PARAMS + FIO_SPEC_MAX_SETS + CLI_MAX_SETS };
+    static char pname[FLEX_MAX_PARAMS][FIO_NAMELEN];
+    double pval[FLEX_MAX_PARAMS];
+    int np = 0, n = 0, index[MAXN];
+    double value[MAXN];
+    char err[FIO_ERRLEN + FLEX_ERRLEN];
+    if (o->params_in && fio_read_params(o->params_in, FLEX_MAX_PARAMS, pname, pval, &np, err)) {
+        cli_error("--params-in %s", err);
+        flex_arm_free(arm);
+        return NULL;
+    }
+    for (int i = 0; i < np; i++) {
+        if ((index[n] = flex_arm_param_index(arm, pname[i])) < 0) {
+            cli_error("--params-in %s: the arm has no parameter %s", o->params_in, pname[i]);
+            flex_arm_free(arm);
+            return NULL;
+        }
+        value[n++] = pval[i];
+    }
+    int first_set = n;
+    for (int i = 0; i < nextra + o->nsets; i++, n++) {
         const char *a = i < nextra ? extra[i] : o->sets[i - nextra];
-        if (parse_set(arm, a, &index[i], &value[i], err, sizeof err)) {
+        if (parse_set(arm, a, &index[n], &value[n], err, sizeof err)) {
             if (i < nextra) cli_error("%s: set %s", where[i], err);
             else cli_error("--set %s", err);
             flex_arm_free(arm);
@@ -204,9 +223,10 @@ flex_arm *cli_load_arm_with(const cli_model_opts *o, int nextra, const char *con
         int k = 1;
         while (k < n && flex_arm_set_values(arm, k, index, value) == FLEX_OK) k++;
         flex_arm_set_values(arm, k, index, value);   /* for its message */
-        const char *a = k - 1 < nextra ? extra[k - 1] : o->sets[k - 1 - nextra];
-        if (k - 1 < nextra) cli_error("%s: set %s: %s", where[k - 1], a, flex_arm_errmsg(arm));
-        else cli_error("--set %s: %s", a, flex_arm_errmsg(arm));
+        int i = k - 1 - first_set;
+        if (i < 0) cli_error("--params-in %s: %s", o->params_in, flex_arm_errmsg(arm));
+        else if (i < nextra) cli_error("%s: set %s: %s", where[i], extra[i], flex_arm_errmsg(arm));
+        else cli_error("--set %s: %s", o->sets[i - nextra], flex_arm_errmsg(arm));
         flex_arm_free(arm);
         return NULL;
     }

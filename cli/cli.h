@@ -23,11 +23,12 @@ enum {
     CO_ARM = 1 << 0, CO_SET = 1 << 1, CO_AT = 1 << 2, CO_CONFIGS = 1 << 3, CO_LOCK = 1 << 4,
     CO_UNIT = 1 << 5, CO_FORMAT = 1 << 6
 };
-enum { OPT_ARM = 1000, OPT_SET, OPT_AT, OPT_CONFIGS, OPT_LOCK, OPT_UNIT, OPT_FORMAT, OPT_HELP };
+enum { OPT_ARM = 1000, OPT_SET, OPT_AT, OPT_CONFIGS, OPT_LOCK, OPT_UNIT, OPT_FORMAT, OPT_PARAMS_IN, OPT_HELP };
 enum { CLI_MAX_SETS = 64 };
 
 typedef struct {
     const char *arm_path;              /* --arm, NULL: built-in reference arm */
+    const char *params_in;             /* --params-in (every command with --arm takes it) */
     const char *sets[CLI_MAX_SETS];    /* --set NAME=VALUE, in order */
     int nsets;
     const char *at;                    /* --at */
@@ -57,9 +58,9 @@ int cli_parse(int argc, char **argv, const cli_command *cmd, cli_model_opts *o, 
 
 /* ---------------------------------------------------------------- the arm */
 
-/* Load the arm (--arm or the reference) and apply every --set at once, so their order does not
- * matter; NULL after a message. extra_sets (may be NULL) come first, named by where[] in
- * messages (a spec's lines). */
+/* Load the arm (--arm or the reference) and apply --params-in, extra (a spec's set lines, named
+ * by where[] in messages) and every --set at once, later ones winning, so their order does not
+ * matter otherwise; NULL after a message. */
 flex_arm *cli_load_arm(const cli_model_opts *o);
 flex_arm *cli_load_arm_with(const cli_model_opts *o, int nextra, const char *const *extra, const char *const *where);
 

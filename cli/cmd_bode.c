@@ -10,7 +10,8 @@
 #include <string.h>
 
 static const char bode_usage[] =
-    "usage: flexid bode [--arm FILE] [--set NAME=VALUE]... --at TH1,TH2,TH3 [--lock J[,J...]]\n"
+    "usage: flexid bode [--arm FILE] [--set NAME=VALUE]... [--params-in FILE]\n"
+    "                   --at TH1,TH2,TH3 [--lock J[,J...]]\n"
     "                   --input tau1|tau2|tau3 --output NAME[,NAME...] [--zeta Z]\n"
     "                   [--from W0] [--to W1] [--points N] [--unit norm|Hz|rad/s]\n"
     "                   [--format table|csv] [--plot FILE.svg|FILE.png] [--measured SWEEP.csv]\n"

@@ -11,7 +11,8 @@
 
 static const char compare_usage[] =
     "usage: flexid compare DATA.csv --model NAME:FREE[:ARM] [--model ...]... [--arm FILE]\n"
-    "                      [--set NAME=VALUE]... [--bound NAME=LOWER:UPPER]... [--starts N] [--seed S]\n"
+    "                      [--set NAME=VALUE]... [--params-in FILE] [--bound NAME=LOWER:UPPER]...\n"
+    "                      [--starts N] [--seed S]\n"
     "                      [--threads N] [--loss L] [--loss-scale S] [--unpaired-cost C]\n"
     "                      [--unit U] [--format table|csv]\n"
     "\n"

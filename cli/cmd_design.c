@@ -15,7 +15,7 @@ static const char design_usage[] =
     "                     (--candidates CONFIGS.csv | --grid thJ=A:B:N[,thJ=A:B:N...])\n"
     "                     [--at TH1,TH2,TH3] [--lock J,...] [--family t|r] [--noise-rel R]\n"
     "                     [--against CONFIGS.csv] [--out CONFIGS.csv] [--arm FILE]\n"
-    "                     [--set NAME=VALUE]... [--format table|csv]\n"
+    "                     [--set NAME=VALUE]... [--params-in FILE] [--format table|csv]\n"
     "\n"
     "Chooses K configurations among candidates (a configurations CSV with an optional lock\n"
     "column, or a grid of joint angles in degrees, the other joints at --at, default 0) that\n"
@@ -29,7 +29,7 @@ static const char design_usage[] =
 
 static const char sensitivity_usage[] =
     "usage: flexid sensitivity (--at TH1,TH2,TH3 | --configs FILE) --free NAME[,NAME...]\n"
-    "                          [--lock J,...] [--arm FILE] [--set NAME=VALUE]...\n"
+    "                          [--lock J,...] [--arm FILE] [--set NAME=VALUE]... [--params-in FILE]\n"
     "                          [--unit U] [--format table|csv]\n"
     "\n"
     "The relative sensitivities d ln f / d ln p of every mode to the named parameters, from the\n"

@@ -21,8 +21,8 @@ static const char fit_usage[] =
     "                  [--free NAME[,NAME...]] [--bound NAME=LOWER:UPPER]... [--starts N]\n"
     "                  [--seed S] [--algo NAME] [--threads N] [--maxeval N] [--unit U]\n"
     "                  [--loss l2|soft_l1|huber|cauchy] [--loss-scale S] [--unpaired-cost C]\n"
-    "                  [--cv] [--profile] [--bootstrap N] [--quiet]\n"
-    "                  [--params-out FILE] [--residuals-out FILE] [--plot FILE]\n"
+    "                  [--cv] [--profile] [--bootstrap N] [--evaluate] [--params-in FILE]\n"
+    "                  [--quiet] [--params-out FILE] [--residuals-out FILE] [--plot FILE]\n"
     "\n"
     "Fits the free parameters so that the model's frequencies match measured peaks (CSV\n"
     "config,theta1_deg,theta2_deg,theta3_deg,family,freq[,sigma][,lock][,mode][,unit]; `-` =\n"
@@ -50,6 +50,9 @@ static const char fit_usage[] =
     "  --cv               also refit leaving out each configuration (fresh starts) and predict it\n"
     "  --profile          profile-likelihood 95% intervals instead of the symmetric ones\n"
     "  --bootstrap N      N parametric bootstrap refits: the spread the noise alone gives\n"
+    "  --evaluate         no search: the report and outputs at the initial values (with\n"
+    "                     --params-in, a calibration made before judged on these data)\n"
+    "  --params-in F      parameter values from a --params-out CSV (before --set)\n"
     "  --quiet            no report on stdout (outputs only)\n"
     "  --params-out F     CSV name,value,stderr,initial,lower,upper,ci_low,ci_high\n"
     "  --residuals-out F  CSV config,theta*_deg,family,measured,predicted,model_mode,residual_rel,\n"
@@ -62,12 +65,12 @@ static const char fit_usage[] =
 
 enum { OPT_FREE = 2300, OPT_BOUND, OPT_STARTS, OPT_SEED, OPT_ALGO, OPT_THREADS, OPT_MAXEVAL,
        OPT_CV, OPT_QUIET, OPT_PARAMS_OUT, OPT_RESID_OUT, OPT_PLOT, OPT_LOSS, OPT_LOSS_SCALE, OPT_UNPAIRED,
-       OPT_PROFILE, OPT_BOOTSTRAP };
+       OPT_PROFILE, OPT_BOOTSTRAP, OPT_EVALUATE };
 
 typedef struct {
     const char *free_list, *algo, *params_out, *resid_out, *plot;
     const char *bounds[IDENT_MAX_FREE * 2];
-    int nbounds, cv, quiet, threads, profile;
+    int nbounds, cv, quiet, threads, profile, evaluate;
     long starts, maxeval, bootstrap;
     long long seed;
     int algo_help;
@@ -146,6 +149,7 @@ static int fit_option(void *ctx, int id, const char *arg)
             return cli_error("--unpaired-cost %s: a number >= 0", arg);
         return 0;
     case OPT_PROFILE: a->profile = 1; return 0;
+    case OPT_EVALUATE: a->evaluate = 1; return 0;
     case OPT_BOOTSTRAP: return cli_parse_long("--bootstrap", arg, 2, 100000, &a->bootstrap);
     }
     return EXIT_USAGE;
@@ -291,7 +295,7 @@ int cmd_fit(int argc, char **argv)
         { "plot", required_argument, NULL, OPT_PLOT },
         { "loss", required_argument, NULL, OPT_LOSS }, { "loss-scale", required_argument, NULL, OPT_LOSS_SCALE },
         { "unpaired-cost", required_argument, NULL, OPT_UNPAIRED }, { "profile", no_argument, NULL, OPT_PROFILE },
-        { "bootstrap", required_argument, NULL, OPT_BOOTSTRAP },
+        { "bootstrap", required_argument, NULL, OPT_BOOTSTRAP }, { "evaluate", no_argument, NULL, OPT_EVALUATE },
         { NULL, 0, NULL, 0 }
     };
     static const cli_command cmd = { "fit", fit_usage, CO_ARM | CO_SET | CO_UNIT, options, fit_option, 0, 1 };
@@ -391,7 +395,7 @@ int cmd_fit(int argc, char **argv)
     sa.sa_flags = (int)SA_RESETHAND;   /* a second Ctrl-C ends the process */
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
-    ident_status st = ident_fit_run(f);
+    ident_status st = a.evaluate ? ident_fit_evaluate(f) : ident_fit_run(f);
     if (progress) fputc('\n', stderr);   /* end the progress line */
     if (st) {
         /* bad settings are usage errors; a model or search that fails is a computation */

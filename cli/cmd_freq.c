@@ -13,8 +13,9 @@
 enum { OPT_FROM = 2000, OPT_TO, OPT_STEPS, OPT_PLOT };
 
 static const char freq_usage[] =
-    "usage: flexid freq [--arm FILE] [--set NAME=VALUE]... (--at TH1,TH2,TH3 | --configs FILE)\n"
-    "                   [--lock J[,J...]] [--unit norm|Hz|rad/s] [--format table|csv]\n"
+    "usage: flexid freq [--arm FILE] [--set NAME=VALUE]... [--params-in FILE]\n"
+    "                   (--at TH1,TH2,TH3 | --configs FILE) [--lock J[,J...]]\n"
+    "                   [--unit norm|Hz|rad/s] [--format table|csv]\n"
     "\n"
     "Natural frequencies and mode families (t tangential, r radial) of the arm linearized at\n"
     "each configuration; rigid modes print 0, an unstable mode (gravity) prints minus its\n"
@@ -22,17 +23,19 @@ static const char freq_usage[] =
     "\n"
     "  --arm FILE        arm description (docs/arm-format.md); default: the reference arm\n"
     "  --set NAME=VALUE  override a named parameter (repeatable)\n"
+    "  --params-in FILE  set the parameters of a `fit --params-out` CSV (before --set)\n"
     "  --at A,B,C        one configuration\n"
     "  --configs FILE    CSV: config,theta1_deg,theta2_deg,theta3_deg[,lock] (- = stdin)\n"
     "  --lock J,...      lock joints (added to a row's lock column)\n"
     "  --unit U          norm (multiples of omega, default), Hz or rad/s\n"
-    "  --format F        table (default) or csv: config,theta*_deg,mode,family,freq\n"
+    "  --format F        table (default) or csv: config,theta*_deg,mode,family,freq,\n"
+    "                    mode_label (T1, R1: flexible modes counted by family)\n"
     "\n"
     "Locking a joint brakes its rotor: a rigid joint's angle is held; behind a compliant gear\n"
     "the link side still moves on the gear spring.\n";
 
 static const char sweep_usage[] =
-    "usage: flexid sweep [--arm FILE] [--set NAME=VALUE]...\n"
+    "usage: flexid sweep [--arm FILE] [--set NAME=VALUE]... [--params-in FILE]\n"
     "                    (--configs FILE | --from A,B,C --to A,B,C --steps N)\n"
     "                    [--lock J[,J...]] [--unit norm|Hz|rad/s] [--format table|csv]\n"
     "                    [--plot FILE.svg|FILE.png]\n"
@@ -124,7 +127,7 @@ static void print_header(const freq_run *r)
     if (r->o->csv) {
         printf("config");
         fio_angle_header(stdout, r->njoints);
-        printf(",mode,family,freq%s,mode_label\n", r->tracker ? ",track" : "");
+        printf(",mode,family,freq,mode_label%s\n", r->tracker ? ",track" : "");   /* track stays last */
     } else {
         printf("%-10s", "config");
         for (int j = 0; j < r->njoints; j++) printf(" %9s%d", "theta", j + 1);
@@ -155,9 +158,9 @@ static int run_config(freq_run *r, const char *id, const double *deg, unsigned l
         if (r->o->csv) {
             fio_csv_field(stdout, id);
             for (int j = 0; j < r->njoints; j++) printf(",%.10g", deg[j]);
-            printf(",%d,%c,%.10g", m + 1, fam, f);
+            printf(",%d,%c,%.10g,%s", m + 1, fam, f, l > 0 ? label : "");
             if (r->tracker) printf(",%d", r->ids[m]);
-            printf(",%s\n", l > 0 ? label : "");
+            putchar('\n');
         } else {
             printf("%-10s", id);
             for (int j = 0; j < r->njoints; j++) printf(" %10.4f", deg[j]);

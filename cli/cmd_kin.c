@@ -7,7 +7,7 @@
 #include <string.h>
 
 static const char kin_usage[] =
-    "usage: flexid kin [--arm FILE] [--set NAME=VALUE]... --at TH1,TH2,TH3\n"
+    "usage: flexid kin [--arm FILE] [--set NAME=VALUE]... [--params-in FILE] --at TH1,TH2,TH3\n"
     "                  [--deflect COORD=VALUE]... [--format table|csv]\n"
     "\n"
     "Position and orientation of each body (reference arm: elbow, tip) in the base frame.\n"

@@ -10,7 +10,8 @@
 #include <string.h>
 
 static const char map_usage[] =
-    "usage: flexid map [--arm FILE] [--set NAME=VALUE]... --th2 FROM:TO:N --th3 FROM:TO:N\n"
+    "usage: flexid map [--arm FILE] [--set NAME=VALUE]... [--params-in FILE]\n"
+    "                  --th2 FROM:TO:N --th3 FROM:TO:N\n"
     "                  [--at TH1,TH2,TH3] [--mode lowest|K | --track ID] [--family t|r]\n"
     "                  [--lock J,...] [--unit norm|Hz|rad/s] [--format table|csv] [--plot FILE]\n"
     "\n"

@@ -10,7 +10,8 @@
 #include <string.h>
 
 static const char simulate_usage[] =
-    "usage: flexid simulate [--arm FILE] [--set NAME=VALUE]... [--configs N | --at-configs FILE]\n"
+    "usage: flexid simulate [--arm FILE] [--set NAME=VALUE]... [--params-in FILE]\n"
+    "                       [--configs N | --at-configs FILE]\n"
     "                       [--seed S] [--noise REL] [--family t|r|tr] [--lock J[,J...]]\n"
     "                       [--out FILE]\n"
     "\n"

@@ -340,14 +340,18 @@ void fit_print_report(FILE *fp, const ident_fit *f, const ident_data *d, const c
     fit_print_verdict(fp, f);
     fprintf(fp, "free:");
     for (int j = 0; j < nf; j++) fprintf(fp, " %s", param_name(f, j));
-    fprintf(fp, "; algorithm %s, %d start%s, seed %lu; loss %s\n\n", ident_fit_get_algorithm(f), s.starts,
-            s.starts > 1 ? "s" : "", ident_fit_get_seed(f), ident_loss_name(loss));
-    fprintf(fp, "Before (initial parameters)\n");
-    print_residual_table(fp, d, before, m, omega, 0);
-    print_summary(fp, "before", &s.before);
-    fprintf(fp, "\nAfter (fitted parameters)\n");
+    if (s.starts > 0)
+        fprintf(fp, "; algorithm %s, %d start%s, seed %lu; loss %s\n\n", ident_fit_get_algorithm(f), s.starts,
+                s.starts > 1 ? "s" : "", ident_fit_get_seed(f), ident_loss_name(loss));
+    else fprintf(fp, "; evaluated at the given values, no search; loss %s\n\n", ident_loss_name(loss));
+    if (s.starts > 0) {   /* --evaluate has one set of values: no before/after */
+        fprintf(fp, "Before (initial parameters)\n");
+        print_residual_table(fp, d, before, m, omega, 0);
+        print_summary(fp, "before", &s.before);
+        fprintf(fp, "\nAfter (fitted parameters)\n");
+    } else fprintf(fp, "At the given parameters\n");
     print_residual_table(fp, d, after, m, omega, 1);
-    print_summary(fp, "after", &s.after);
+    print_summary(fp, s.starts > 0 ? "after" : "at the given values", &s.after);
 
     fprintf(fp, "\nPer configuration (RMS relative residual of the paired peaks)\n%-12s %5s %6s %9s %6s %9s\n",
             "config", "peaks", "paired", "before", "paired", "after");
@@ -381,10 +385,14 @@ void fit_print_report(FILE *fp, const ident_fit *f, const ident_data *d, const c
     for (int j = 0; j < nf; j++) fprintf(fp, " %.4g", sv[j]);
     if (sv[nf - 1] > 0) fprintf(fp, "  (condition number %.3g)", sv[0] / sv[nf - 1]);
     fprintf(fp, "\n");
-    print_basins(fp, f, &s);
-    fprintf(fp, "\nSearch: %d model evaluations in %d objective calls; best from start %d (%s), NLopt: %s\n",
-            s.evaluations, s.objective_calls, s.best_start + 1, s.best_start ? "Halton point" : "initial point",
-            nlopt_result_to_string((nlopt_result)s.nlopt_status));
+    if (s.starts > 0) {
+        print_basins(fp, f, &s);
+        fprintf(fp, "\nSearch: %d model evaluations in %d objective calls; best from start %d (%s), NLopt: %s\n",
+                s.evaluations, s.objective_calls, s.best_start + 1, s.best_start ? "Halton point" : "initial point",
+                nlopt_result_to_string((nlopt_result)s.nlopt_status));
+    } else {
+        fprintf(fp, "\nNo search (--evaluate): everything above is at the given parameter values\n");
+    }
     fprintf(fp, "\nWarnings\n");
     int nd = ident_fit_ndiag(f);
     for (int i = 0; i < nd; i++) {

@@ -57,7 +57,7 @@ void ident_diagnose(ident_fit *f)
         if (f->basin[b].likelihood_ratio >= LR_SAME) add(f, IDENT_DIAG_BASIN, -1, -1, b + 1, f->basin[b].likelihood_ratio);
     /* the best minimum reached by few starts: a smaller basin may hide a better one */
     int best = f->nbasins > 0 && f->basin[0].cost <= s->after.cost * (1 + 1e-6) + 1e-12 ? f->basin[0].count : 1;
-    if (s->starts == 1 || best < 3 || best < 0.1 * s->starts)
+    if (s->starts > 0 && (s->starts == 1 || best < 3 || best < 0.1 * s->starts))
         add(f, IDENT_DIAG_FEW_STARTS, -1, -1, best, (double)best / s->starts);
     if (s->has_sigma && s->chi2_p < 0.01) add(f, IDENT_DIAG_MISFIT, -1, -1, s->dof, s->chi2_p);
     if (s->outliers) add(f, IDENT_DIAG_OUTLIERS, -1, -1, s->outliers, 0);

@@ -302,6 +302,29 @@ ident_status ident_fit_run(ident_fit *f)
     return IDENT_OK;
 }
 
+ident_status ident_fit_evaluate(ident_fit *f)
+{
+    if (!f) return IDENT_EINVAL;
+    f->errmsg[0] = '\0';
+    free_results(f);
+    fit_opts *o = &f->o;
+    int nf = o->nfree;
+    if (nf < 1) return fail(f, IDENT_EINVAL, "no free parameter");
+    if (ident_data_active_peaks(f->d) == 0) return fail(f, IDENT_EVALUE, "no peaks to evaluate");
+    if (flex_arm_set_values(f->arm, nf, o->param, f->initial) != FLEX_OK)
+        return fail(f, IDENT_EVALUE, "%s", flex_arm_errmsg(f->arm));
+    memset(&f->sum, 0, sizeof f->sum);
+    memcpy(f->value, f->initial, sizeof f->value);
+    f->sum.best_start = -1;
+    ident_status st = ident_fit_residuals_now(f, f->d, f->before, &f->sum.before);
+    if (!st) st = ident_fit_residuals_now(f, f->d, f->after, &f->sum.after);
+    if (!st) st = ident_statistics(f, f->errmsg);
+    if (st) return st;
+    ident_diagnose(f);
+    f->have_result = 1;
+    return IDENT_OK;
+}
+
 /* ---------------------------------------------------------------- results */
 
 int ident_fit_nfree(const ident_fit *f) { return f ? f->o.nfree : 0; }

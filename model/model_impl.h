@@ -8,7 +8,7 @@
 
 #include "flex.h"
 
-enum { FLEX_NAMELEN = 32, FLEX_MAX_PARAMS = 64, FLEX_MAX_ELEMS = 96, FLEX_MAX_FIELDS = 7 };
+enum { FLEX_NAMELEN = 32, FLEX_MAX_ELEMS = 96, FLEX_MAX_FIELDS = 7 };
 
 /* Values beyond 1e50 in magnitude are refused: nothing physical in any unit system is that
  * large, and the assembly (products of up to four of them) must stay finite. */

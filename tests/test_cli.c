@@ -202,8 +202,15 @@ static int parse_modes(struct run *r, struct modes *ms, unsigned flags)
     if (flags & WANT_TRACK) {
         ok &= CHECK(r, ck >= 0 && (size_t)ck == c.rows[0].n - 1,
                     "sweep header: track must be the last column");
-        ok &= CHECK(r, header_starts(&c, FREQ_COLS) && c.rows[0].n == 8,
-                    "sweep header must be the freq header plus track");
+        struct run f;   /* the header of `flexid freq`, then track */
+        char fh[512], sh[512];
+        flexid(&f, "freq", "--at", "0,90,0", "--format", "csv", NULL);
+        first_line(f.out ? f.out : "", fh, sizeof fh - 8);
+        strcat(fh, ",track");
+        first_line(r->out, sh, sizeof sh);
+        ok &= CHECK(r, f.status == 0 && !strcmp(fh, sh),
+                    "sweep header must be the freq header plus track: %s", fh);
+        run_free(&f);
     }
     if (!ok)
         goto done;

@@ -68,6 +68,14 @@ int fio_configs_next(fio_configs *c, const char **id, double *deg, unsigned *loc
 /* Back to the first row (standard input too: it is kept). */
 fio_status fio_configs_rewind(fio_configs *c, char *msg);
 
+/* ---------------------------------------------------------------- parameter files */
+
+/* A parameters CSV as `flexid fit --params-out` writes it (columns name and value; others are
+ * ignored): up to max names (copied into names[i], FIO_NAMELEN each) and values; their number
+ * into *n. A repeated name or a value that is not a finite number is refused with its line. */
+enum { FIO_NAMELEN = 64 };
+fio_status fio_read_params(const char *path, int max, char (*names)[FIO_NAMELEN], double *values, int *n, char *msg);
+
 /* ---------------------------------------------------------------- fit specifications */
 
 enum { FIO_SPEC_MAX_BOUNDS = 16, FIO_SPEC_MAX_SETS = 64, FIO_PATHLEN = 4096 };

@@ -231,6 +231,9 @@ ident_status ident_fit_cost(ident_fit *f, const double *values, double *cost, do
 
 /* Run: the same settings and seed give the same answer whatever the threads. */
 ident_status ident_fit_run(ident_fit *f);
+/* No search: the results (residuals, statistics, diagnosis) at the initial values, as a run
+ * would give them there (0 starts): to judge or predict with a calibration made elsewhere. */
+ident_status ident_fit_evaluate(ident_fit *f);
 
 /* ---------------------------------------------------------------- results */
 

@@ -59,6 +59,7 @@ enum {
     FLEX_MAX_COORDS = 64,   /* generalized coordinates per arm */
     FLEX_MAX_BODIES = 16,   /* lumped bodies per arm */
     FLEX_MAX_JOINTS = 16,   /* joints per arm (lock masks are bit sets) */
+    FLEX_MAX_PARAMS = 64,   /* named parameters per arm */
     FLEX_ERRLEN = 4608,     /* size of error message buffers: room for a whole path and a line */
     FLEX_ASSIGN_MAX = 256   /* columns of an assignment problem */
 };
