@@ -23,7 +23,8 @@ static const char bode_usage[] =
     "included) and body motions BODY.t BODY.r BODY.x BODY.y BODY.z (displacement: tangential,\n"
     "radial, base axes) and BODY.at BODY.ar ... (accelerations), e.g. elbow.at, tip.at.\n"
     "CSV columns: freq,magnitude_db,phase_deg (and output, when several are given).\n"
-    "--measured overlays a sweep (CSV freq,magnitude[,phase_deg], same unit) on the plot.\n";
+    "--measured overlays a measured sweep on the plot (any sweep file `flexid peaks` reads; in\n"
+    "--unit unless its header gives the unit).\n";
 
 enum { OPT_INPUT = 2400, OPT_OUTPUT, OPT_ZETA, OPT_FROM, OPT_TO, OPT_POINTS, OPT_PLOT, OPT_MEASURED };
 enum { MAX_OUTPUTS = 8 };
@@ -153,7 +154,8 @@ int cmd_bode(int argc, char **argv)
             mp = meas->phase ? malloc((size_t)meas->n * sizeof *mp) : NULL;
             ok = mx && mm && (!meas->phase || mp);
             for (int i = 0; ok && i < meas->n; i++) {
-                mx[i] = meas->freq[i];   /* read in --unit */
+                /* a sweep whose header gives its unit is drawn in --unit like the model */
+                mx[i] = meas->freq[i] / ident_unit_factor(meas->unit, flex_arm_omega(arm)) * unit;
                 mm[i] = to_db(meas->mag[i]);
                 if (mp) mp[i] = meas->phase[i];
             }

@@ -8,22 +8,33 @@
 
 static const char peaks_usage[] =
     "usage: flexid peaks SWEEP.csv [--arm FILE] [--config ID] [--at TH1,TH2,TH3] [--lock J,...]\n"
-    "                   [--family t|r] [--prominence DB]\n"
+    "                   [--family t|r] [--prominence DB] [--unit U] [--columns SPEC]\n"
     "\n"
-    "Finds the resonance peaks of a swept-sine response (CSV freq,magnitude[,phase_deg], linear\n"
-    "magnitude, increasing frequency; `-` = stdin): local maxima standing at least DB (default\n"
-    "6) above the higher of their two saddles (topographic prominence, so noise ripples do not\n"
-    "count), refined between grid points by a parabola in (log f, dB), with a half-power damping\n"
-    "estimate. Prints them in the measured-peaks format of `flexid fit` (config, the angles of\n"
-    "--at, family, freq in the sweep's own unit, empty sigma, lock) with the extra columns zeta and\n"
-    "prominence_db. Defaults: --config sweep, angles 0.\n";
+    "Finds the resonance peaks of a swept-sine response (`-` = stdin) as instruments export it\n"
+    "(docs/file-formats.md): preamble lines, then a header row naming the columns, delimiter `,`\n"
+    "`;` or tab (decimal comma with `;` or tab), frequency ascending or descending; columns\n"
+    "frequency, magnitude (linear, or dB) and phase (deg or rad), or Re and Im, recognized by name\n"
+    "and unit (\"Frequency (Hz)\", \"mag_db\", \"Re(H)\"; freq,magnitude[,phase_deg] is linear). A\n"
+    "file whose meaning cannot be told is refused with the list of the columns found.\n"
+    "\n"
+    "  --unit U         the frequency unit when the header gives none: norm (default), Hz, rad/s\n"
+    "  --columns SPEC   which column is which, e.g. freq=Time,db=\"Level (dBV)\": keys freq, mag\n"
+    "                   (linear), db, phase, re, im\n"
+    "\n"
+    "Peaks are local maxima standing at least DB (default 6) above the higher of their two saddles\n"
+    "(topographic prominence, so noise ripples do not count), refined between grid points by a\n"
+    "parabola in (log f, dB), with a half-power damping estimate. Prints them in the\n"
+    "measured-peaks format of `flexid fit` (config, the angles of --at, family, freq in the\n"
+    "sweep's own unit, empty sigma, lock) with the extra columns zeta and prominence_db.\n"
+    "Defaults: --config sweep, angles 0.\n";
 
-enum { OPT_CONFIG = 2500, OPT_FAMILY, OPT_PROMINENCE };
+enum { OPT_CONFIG = 2500, OPT_FAMILY, OPT_PROMINENCE, OPT_COLUMNS };
 enum { MAX_FOUND = 1000 };
 
 typedef struct {
     const char *config, *family;
     double prominence;
+    const char *columns;
 } peaks_args;
 
 static int peaks_option(void *ctx, int id, const char *arg)
@@ -43,6 +54,12 @@ static int peaks_option(void *ctx, int id, const char *arg)
         if (fio_parse_double(arg, &a->prominence) || !(a->prominence > 0))
             return cli_error("--prominence %s: a positive number of dB", arg);
         return 0;
+    case OPT_COLUMNS: {
+        char err[FIO_ERRLEN];
+        if (fio_sweep_columns_check(arg, err)) return cli_error("--columns %s: %s", arg, err);
+        a->columns = arg;
+        return 0;
+    }
     }
     return EXIT_USAGE;
 }
@@ -51,12 +68,12 @@ int cmd_peaks(int argc, char **argv)
 {
     static const struct option options[] = {
         { "config", required_argument, NULL, OPT_CONFIG }, { "family", required_argument, NULL, OPT_FAMILY },
-        { "prominence", required_argument, NULL, OPT_PROMINENCE },
+        { "prominence", required_argument, NULL, OPT_PROMINENCE }, { "columns", required_argument, NULL, OPT_COLUMNS },
         { NULL, 0, NULL, 0 }
     };
-    static const cli_command cmd = { "peaks", peaks_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK, options, peaks_option, 1, 1 };
+    static const cli_command cmd = { "peaks", peaks_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK | CO_UNIT, options, peaks_option, 1, 1 };
     cli_model_opts o;
-    peaks_args pa = { "sweep", "", 6 };
+    peaks_args pa = { "sweep", "", 6, NULL };
     int first, pr = cli_parse(argc, argv, &cmd, &o, &pa, &first);
     if (pr >= 0) return pr;
     const char *config = pa.config, *family = pa.family;
@@ -72,7 +89,12 @@ int cmd_peaks(int argc, char **argv)
     if (o.at && cli_parse_angles(o.at, nj, deg, err, sizeof err)) { cli_error("--at %s", err); goto done; }
     if (o.lock && fio_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
     const char *path = argv[first];
-    if (fio_read_sweep(path, IDENT_UNIT_NORM, &s, err)) { cli_error("%s", err); goto done; }
+    /* without a unit in its header the sweep is in --unit, or normalized as it always was */
+    fio_sweep_opts so = fio_sweep_opts_default();
+    so.has_unit = 1;
+    so.unit = o.unit;
+    so.columns = pa.columns;
+    if (fio_read_sweep_opts(path, &so, &s, err)) { cli_error("%s", err); goto done; }
     int n = 0;
     if (ident_find_peaks(s, prominence, found, MAX_FOUND, &n)) { rc = cli_fail(EXIT_COMPUTE, "peak finding failed"); goto done; }
     if (n == 0)

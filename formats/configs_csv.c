@@ -8,7 +8,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 struct fio_configs_s {
     csvr *in;
@@ -35,34 +34,13 @@ static fio_status read_header(fio_configs *c, char *msg)
 
 fio_status fio_configs_open(const char *path, int njoints, fio_configs **out, char *msg)
 {
-    char err[FIO_ERRLEN], tmp[64] = "";
+    char err[FIO_ERRLEN];
     *out = NULL;
     fio_configs *c = calloc(1, sizeof *c);
     if (!c) { if (msg) snprintf(msg, FIO_ERRLEN, "%s: out of memory", path); return FIO_ENOMEM; }
     c->njoints = njoints;
-    if (strcmp(path, "-") == 0) {   /* standard input cannot be read twice: keep a copy */
-        const char *dir = getenv("TMPDIR");
-        if (!dir || !*dir || strlen(dir) > 40) dir = "/tmp";
-        snprintf(tmp, sizeof tmp, "%s/flexid-configs-XXXXXX", dir);
-        int fd = mkstemp(tmp);
-        FILE *fp = fd >= 0 ? fdopen(fd, "wb") : NULL;
-        char buf[1 << 15];
-        size_t n;
-        int ok = fp != NULL;
-        while (ok && (n = fread(buf, 1, sizeof buf, stdin)) > 0) ok = fwrite(buf, 1, n, fp) == n;
-        ok = ok && !ferror(stdin);
-        if (fp && fclose(fp) != 0) ok = 0;
-        if (fd >= 0 && !fp) close(fd);
-        if (!ok) {
-            if (fd >= 0) unlink(tmp);
-            free(c);
-            if (msg) snprintf(msg, FIO_ERRLEN, "<stdin>: cannot keep a copy of the configurations in %s", tmp);
-            return FIO_EIO;
-        }
-    }
-    c->in = tmp[0] ? csvr_open_named(tmp, "<stdin>", err, sizeof err) : csvr_open(path, err, sizeof err);
-    if (tmp[0]) unlink(tmp);   /* the open file stays readable */
-    if (!c->in) {
+    /* standard input cannot be read twice: the reader keeps a copy */
+    if (!(c->in = csvr_open_kept(path, err, sizeof err))) {
         free(c);
         if (msg) snprintf(msg, FIO_ERRLEN, "%s", err);
         return FIO_EIO;

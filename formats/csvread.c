@@ -22,6 +22,7 @@ struct csvr_s {
     int lineno;                  /* last line read */
     int row_start;               /* line the row being parsed started on (0: none yet) */
     int first;                   /* before the first line (BOM check) */
+    unsigned char delim;         /* field delimiter (',' unless csvr_set_delim) */
     int eof;
     /* the completed row */
     int nfields, ready, row_line;
@@ -36,6 +37,17 @@ struct csvr_s {
 
 /* "FILE:LINE: why" for the row being read (its first line), or the last line read. */
 #define fail(r, ...) (fio_at((r)->err, FIO_ESYNTAX, (r)->path, (r)->row_start ? (r)->row_start : (r)->lineno, __VA_ARGS__), -1)
+
+/* libcsv skips spaces and tabs around unquoted fields; with tab as the delimiter only spaces
+ * may be skipped, or every tab would vanish as blank space. */
+static int is_blank_not_tab(unsigned char c) { return c == ' '; }
+
+static void parser_init(csvr *r)
+{
+    csv_init(&r->parser, CSV_OPTIONS);
+    csv_set_delim(&r->parser, r->delim);
+    if (r->delim == '\t') csv_set_space_func(&r->parser, is_blank_not_tab);
+}
 
 static void on_field(void *data, size_t len, void *user)
 {
@@ -68,29 +80,59 @@ csvr *csvr_open(const char *path, char *err, size_t errlen)
     return csvr_open_named(path, strcmp(path, "-") == 0 ? "<stdin>" : path, err, errlen);
 }
 
-csvr *csvr_open_named(const char *path, const char *name, char *err, size_t errlen)
+/* A reader over fp (owned when own_fp), named name in messages. */
+static csvr *open_stream(FILE *fp, int own_fp, const char *name, char *err, size_t errlen)
 {
     csvr *r = calloc(1, sizeof *r);
     if (!r || !(r->line = malloc(MAX_LINE + 2))) {
         free(r);
-        snprintf(err, errlen, "%s: out of memory", path);
+        if (own_fp) fclose(fp);
+        snprintf(err, errlen, "%s: out of memory", name);
         return NULL;
     }
     snprintf(r->path, sizeof r->path, "%s", name);
-    if (strcmp(path, "-") == 0) r->fp = stdin;
-    else {
-        r->fp = fopen(path, "rb");
-        r->own_fp = 1;
-    }
-    if (!r->fp) {
-        snprintf(err, errlen, "%s: %s", name, strerror(errno));
-        free(r->line);
-        free(r);
-        return NULL;
-    }
-    csv_init(&r->parser, CSV_OPTIONS);
+    r->fp = fp;
+    r->own_fp = own_fp;
+    r->delim = ',';
+    parser_init(r);
     r->first = 1;
     return r;
+}
+
+csvr *csvr_open_named(const char *path, const char *name, char *err, size_t errlen)
+{
+    if (strcmp(path, "-") == 0) return open_stream(stdin, 0, name, err, errlen);
+    FILE *fp = fopen(path, "rb");
+    if (!fp) {
+        snprintf(err, errlen, "%s: %s", name, strerror(errno));
+        return NULL;
+    }
+    return open_stream(fp, 1, name, err, errlen);
+}
+
+csvr *csvr_open_kept(const char *path, char *err, size_t errlen)
+{
+    if (strcmp(path, "-") != 0) return csvr_open(path, err, errlen);
+    /* an anonymous file (tmpfile: already unlinked), so nothing is left behind, even on a signal */
+    FILE *fp = tmpfile();
+    char buf[1 << 15];
+    size_t n;
+    int ok = fp != NULL;
+    while (ok && (n = fread(buf, 1, sizeof buf, stdin)) > 0) ok = fwrite(buf, 1, n, fp) == n;
+    ok = ok && !ferror(stdin) && fflush(fp) == 0 && fseek(fp, 0, SEEK_SET) == 0;
+    if (!ok) {
+        snprintf(err, errlen, "<stdin>: cannot keep a copy to read it twice: %s", strerror(errno));
+        if (fp) fclose(fp);
+        return NULL;
+    }
+    return open_stream(fp, 1, "<stdin>", err, errlen);
+}
+
+void csvr_set_delim(csvr *r, char delim)
+{
+    r->delim = (unsigned char)delim;
+    csv_free(&r->parser);
+    parser_init(r);
 }
 
 void csvr_close(csvr *r)
@@ -107,7 +149,7 @@ int csvr_rewind(csvr *r)
 {
     if (!r->own_fp || fseek(r->fp, 0, SEEK_SET) != 0) return -1;
     csv_free(&r->parser);
-    csv_init(&r->parser, CSV_OPTIONS);
+    parser_init(r);
     r->lineno = r->row_start = r->nfields = r->ready = r->eof = r->ncomment_lines = 0;
     r->ncomments = 0;
     r->comments[0] = '\0';

@@ -17,8 +17,15 @@ enum {
 csvr *csvr_open(const char *path, char *err, size_t errlen);
 /* The same, naming the file `name` in messages (a copy of standard input kept elsewhere). */
 csvr *csvr_open_named(const char *path, const char *name, char *err, size_t errlen);
+/* The same as csvr_open, except that standard input is first copied to an anonymous temporary
+ * file, so that csvr_rewind works on it too. */
+csvr *csvr_open_kept(const char *path, char *err, size_t errlen);
 void csvr_close(csvr *r);                 /* NULL-safe */
-/* Start again from the beginning (not for standard input). 0 ok, -1 failure. */
+/* The field delimiter (',' by default; ';' and '\t' for other exports); before the first
+ * csvr_next, or after csvr_rewind. Kept across rewinds. */
+void csvr_set_delim(csvr *r, char delim);
+/* Start again from the beginning (not for standard input unless opened with csvr_open_kept).
+ * 0 ok, -1 failure. */
 int csvr_rewind(csvr *r);
 
 /* Next row: 1 a row, 0 end of file, -1 malformed (message in csvr_error, "FILE:LINE: why"). */

@@ -51,9 +51,33 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
 
 /* ---------------------------------------------------------------- swept-sine responses */
 
-/* A swept-sine response CSV (freq,magnitude[,phase_deg], linear magnitude, increasing
- * frequency) into a new sweep (*out) in `unit`. */
+/* A swept-sine response as instruments export it (docs/file-formats.md, "Swept-sine
+ * responses"): preamble lines before the header row, delimiter `,`, `;` or tab (a decimal comma
+ * with `;` or tab), frequency ascending or descending, columns recognized by their names and
+ * units: frequency, magnitude (linear or dB) and phase (deg or rad), or real and imaginary
+ * parts. Stored ascending, linear magnitude, phase in degrees; frequencies in the header's unit
+ * (kHz as Hz), else in the fallback unit. Anything whose meaning cannot be told is refused
+ * with a message that lists the columns found. */
+typedef struct {
+    int has_unit;           /* 1: `unit` is the frequency unit of a header that gives none;
+                               0: such a file is refused */
+    ident_unit unit;        /* the fallback unit (when has_unit) */
+    const char *columns;    /* which column means what, overriding the guess:
+                               "freq=NAME,mag=NAME" with keys freq, mag (linear), db, phase, re,
+                               im; NAME is a header name (case-insensitive, with or without its
+                               unit); NULL or "": all guessed. Not copied: valid during the call */
+} fio_sweep_opts;
+
+/* No fallback unit, columns guessed. */
+fio_sweep_opts fio_sweep_opts_default(void);
+/* Read path into a new sweep (*out, the caller frees it with ident_sweep_free). */
+fio_status fio_read_sweep_opts(const char *path, const fio_sweep_opts *opts, ident_sweep **out, char *msg);
+/* The same with `unit` as the fallback unit and columns guessed; a file in the original format
+ * (freq,magnitude[,phase_deg], linear magnitude) reads as it always did. */
 fio_status fio_read_sweep(const char *path, ident_unit unit, ident_sweep **out, char *msg);
+/* Whether a columns specification is well formed (before any file is read); FIO_ESYNTAX with
+ * the reason in msg otherwise. */
+fio_status fio_sweep_columns_check(const char *columns, char *msg);
 
 /* ---------------------------------------------------------------- configuration lists */
 

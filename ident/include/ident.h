@@ -438,6 +438,7 @@ typedef struct {
     double *mag;         /* linear magnitude >= 0 */
     double *phase;       /* degrees, or NULL */
     ident_unit unit;
+    int from_complex;    /* 1: mag and phase were computed from measured Re and Im parts */
 } ident_sweep;
 
 /* n points (freq, mag, and phase when with_phase), zeroed; NULL on allocation failure. */
