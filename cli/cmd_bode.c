@@ -99,6 +99,11 @@ int cmd_bode(int argc, char **argv)
     flex_ws *ws = flex_ws_new(arm);
     ident_sweep *meas = NULL;
     int jin = 0;
+    cli_outs *outs = cli_outs_new();
+    cli_outs_model_inputs(outs, &o);
+    cli_outs_input(outs, "--measured", measured);
+    cli_out *picture = cli_outs_add(outs, "--plot", plot, CLI_OUT_NAMED);
+    if (cli_outs_open(outs)) goto done;
     if (!ws) { cli_error("out of memory"); goto done; }
     if (cli_parse_angles(o.at, nj, deg, err, sizeof err)) { cli_error("--at %s", err); goto done; }
     if (o.lock && fio_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
@@ -177,7 +182,7 @@ int cmd_bode(int argc, char **argv)
             { title, xl, "magnitude [dB]", 1, 0, nm, ms, 0 },
             { "phase", xl, "phase [deg]", 1, 0, np, ps, 0 },
         };
-        int prc = ok ? plot_panels(plot, 2, panels, err, sizeof err) : (snprintf(err, sizeof err, "out of memory"), -1);
+        int prc = ok ? plot_panels(picture, 2, panels, err, sizeof err) : (snprintf(err, sizeof err, "out of memory"), -1);
         free(fx); free(mdb); free(mx); free(mm); free(mp);
         if (prc) { cli_error("--plot %s", err); goto done; }
     }
@@ -190,8 +195,9 @@ int cmd_bode(int argc, char **argv)
             if (o.csv) printf("%.10g,%.8g,%.6g%s%s\n", w[i] * unit, m, p, nout > 1 ? "," : "", nout > 1 ? names[k] : "");
             else printf("%14.6g %14.4f %12.3f%s%s\n", w[i] * unit, m, p, nout > 1 ? "  " : "", nout > 1 ? names[k] : "");
         }
-    rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
+    rc = cli_outs_commit(outs);
 done:
+    cli_outs_free(outs);
     free(w);
     free(mag);
     free(ph);

@@ -239,14 +239,19 @@ int cmd_design(int argc, char **argv)
     double base[FLEX_MAX_JOINTS] = { 0 };
     char err[FIO_ERRLEN];
     int *chosen = NULL;
-    cli_out out = { 0 };
+    cli_outs *outs = cli_outs_new();
+    cli_outs_model_inputs(outs, &o);
+    cli_outs_input(outs, "--candidates", a.candidates);
+    cli_outs_input(outs, "--against", a.against);
+    cli_outs_stdout(outs, "the design");
+    cli_out *out = cli_outs_add(outs, "--out", a.out, CLI_OUT_STREAM);
+    if (cli_outs_open(outs)) goto done;
     if ((nf = free_indices(arm, a.free_list, index)) < 0) goto done;
     if (o.lock && fio_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
     if (o.at && cli_parse_angles(o.at, nj, base, err, sizeof err)) { cli_error("--at %s", err); goto done; }
     if (a.candidates ? read_configs(&cand, a.candidates, locks) : grid_configs(&cand, a.grid, base, locks)) goto done;
     if (a.against && read_configs(&against, a.against, locks)) goto done;
     if (a.count > cand.n) { cli_error("design: --count %ld of %d candidates", a.count, cand.n); goto done; }
-    if (a.out && cli_out_open(&out, a.out, err, sizeof err)) { cli_error("%s", err); goto done; }
     chosen = malloc((size_t)a.count * sizeof *chosen);
     if (!chosen) { cli_error("out of memory"); goto done; }
     rc = EXIT_COMPUTE;
@@ -295,13 +300,10 @@ int cmd_design(int argc, char **argv)
             print_prediction(arm, nf, index, ar, ac, ald);
         }
     }
-    if (out.fp) {
-        print_configs_csv(out.fp, &cand, chosen, (int)a.count);
-        if (cli_out_commit(&out, err, sizeof err)) { cli_error("%s", err); goto done; }
-    }
-    rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
+    if (out) print_configs_csv(cli_out_fp(out), &cand, chosen, (int)a.count);
+    rc = cli_outs_commit(outs);   /* the table on stdout, then the file */
 done:
-    cli_out_abort(&out);
+    cli_outs_free(outs);
     free(chosen);
     free_list(&cand);
     free_list(&against);

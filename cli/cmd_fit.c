@@ -82,9 +82,11 @@ typedef struct {
 
 static volatile sig_atomic_t interrupted;
 
+/* The first Ctrl-C stops the search (the best point is reported and written); a second one
+ * ends the process, leaving no temporary output behind. */
 static void on_sigint(int sig)
 {
-    (void)sig;
+    if (interrupted) cli_out_fatal_signal(sig);
     interrupted = 1;
 }
 
@@ -208,7 +210,7 @@ static void write_residuals(FILE *fp, const ident_data *d, const ident_residual 
 }
 
 /* Predicted against measured, and relative residuals by configuration, before and after. */
-static int plot_fit(const char *path, const ident_fit *f, const ident_data *d, const cli_model_opts *m, char *err, size_t errlen)
+static int plot_fit(const cli_out *path, const ident_fit *f, const ident_data *d, const cli_model_opts *m, char *err, size_t errlen)
 {
     int n = ident_data_npeaks(d);
     double omega = flex_arm_omega(ident_fit_arm(f));
@@ -342,7 +344,16 @@ int cmd_fit(int argc, char **argv)
     int rc = EXIT_USAGE;
     ident_data *d = NULL;
     ident_fit *f = NULL;
-    cli_out pout = { 0 }, rout = { 0 };
+    /* every output checked, and none on an input, before any work */
+    cli_outs *outs = cli_outs_new();
+    cli_outs_input(outs, spec_given ? "the fit specification" : "the data file", input);
+    if (spec_given) cli_outs_input(outs, "the data file", data_path);
+    cli_outs_model_inputs(outs, &m);
+    cli_outs_stdout(outs, a.quiet ? NULL : "the report");
+    cli_out *pout = cli_outs_add(outs, "--params-out", a.params_out, CLI_OUT_STREAM);
+    cli_out *rout = cli_outs_add(outs, "--residuals-out", a.resid_out, CLI_OUT_STREAM);
+    cli_out *plot = cli_outs_add(outs, "--plot", a.plot, CLI_OUT_NAMED);
+    if (cli_outs_open(outs)) goto done;
 
     if (fio_read_peaks(data_path, flex_arm_njoints(arm), m.unit, &d, err)) { cli_error("%s", err); goto done; }
     if (!(f = ident_fit_new(arm, d))) { cli_error("out of memory"); goto done; }
@@ -386,10 +397,6 @@ int cmd_fit(int argc, char **argv)
     if (progress) ident_fit_set_progress(f, show_progress, NULL);
     ident_fit_set_cancel(f, cancel_requested, NULL);
 
-    /* outputs opened before the work: an unwritable path fails early */
-    if (a.params_out && cli_out_open(&pout, a.params_out, err, sizeof err)) { cli_error("%s", err); goto done; }
-    if (a.resid_out && cli_out_open(&rout, a.resid_out, err, sizeof err)) { cli_error("%s", err); goto done; }
-
     struct sigaction sa = { 0 };
     sa.sa_handler = on_sigint;
     sa.sa_flags = (int)SA_RESETHAND;   /* a second Ctrl-C ends the process */
@@ -410,16 +417,13 @@ int cmd_fit(int argc, char **argv)
     if (a.cv && ident_fit_cv(f)) cli_error("--cv: %s", ident_fit_errmsg(f));
     if (!a.quiet) fit_print_report(stdout, f, d, &m);
     rc = EXIT_OK;
-    /* the picture first: if it cannot be written, no output file is replaced either */
-    if (a.plot && plot_fit(a.plot, f, d, &m, err, sizeof err)) rc = cli_error("--plot %s", err);
-    if (rc == EXIT_OK && pout.fp) write_params(pout.fp, f);
-    if (rc == EXIT_OK && rout.fp) write_residuals(rout.fp, d, ident_fit_residuals(f, 1), &m, omega);
-    if (rc == EXIT_OK && pout.fp && cli_out_commit(&pout, err, sizeof err)) rc = cli_error("%s", err);
-    if (rc == EXIT_OK && rout.fp && cli_out_commit(&rout, err, sizeof err)) rc = cli_error("%s", err);
-    if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the report failed");
+    if (plot && plot_fit(plot, f, d, &m, err, sizeof err)) rc = cli_error("--plot %s", err);
+    if (pout) write_params(cli_out_fp(pout), f);
+    if (rout) write_residuals(cli_out_fp(rout), d, ident_fit_residuals(f, 1), &m, omega);
+    /* all or nothing: the report flushed, then every output in place */
+    if (rc == EXIT_OK) rc = cli_outs_commit(outs);
 done:
-    cli_out_abort(&pout);   /* no-ops after a commit */
-    cli_out_abort(&rout);
+    cli_outs_free(outs);   /* removes what was not committed */
     ident_fit_free(f);
     ident_data_free(d);
     flex_arm_free(arm);

@@ -87,7 +87,7 @@ static int keep_mode(freq_run *r, double f, int id, char fam)
 }
 
 /* The path of configurations as a picture: one line per track id, coloured by its family. */
-static int plot_path(const freq_run *r, const char *path, const char *xlabel, char *err, size_t errlen)
+static int plot_path(const freq_run *r, const cli_out *path, const char *xlabel, char *err, size_t errlen)
 {
     int maxid = 0, rc = -1;
     for (int i = 0; i < r->nkept; i++) maxid = r->kid[i] > maxid ? r->kid[i] : maxid;
@@ -255,6 +255,10 @@ static int freq_main(int argc, char **argv, int path)
     int rc = EXIT_OK;
     char xlabel[96] = "configuration (row of the --configs file)";
     if (!(r.arm = cli_load_arm(&o))) return EXIT_USAGE;
+    cli_outs *outs = cli_outs_new();
+    cli_outs_model_inputs(outs, &o);
+    cli_out *picture = cli_outs_add(outs, "--plot", plot, CLI_OUT_NAMED);
+    if ((rc = cli_outs_open(outs))) goto done;
     r.njoints = flex_arm_njoints(r.arm);
     r.unit = cli_unit_factor(&o, r.arm);
     if (o.lock && fio_parse_locks(o.lock, r.njoints, &r.base_locks, err, sizeof err)) {
@@ -292,9 +296,10 @@ static int freq_main(int argc, char **argv, int path)
             rc = run_config(&r, id, deg, 0);
         }
     }
-    if (rc == EXIT_OK && plot && plot_path(&r, plot, xlabel, err, sizeof err)) rc = cli_error("--plot %s", err);
-    if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the output failed");
+    if (rc == EXIT_OK && picture && plot_path(&r, picture, xlabel, err, sizeof err)) rc = cli_error("--plot %s", err);
+    if (rc == EXIT_OK) rc = cli_outs_commit(outs);
 done:
+    cli_outs_free(outs);
     free(r.kx);
     free(r.kf);
     free(r.kid);

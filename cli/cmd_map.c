@@ -115,6 +115,10 @@ int cmd_map(int argc, char **argv)
     int ids[FLEX_MAX_COORDS];
     flex_ws *ws = flex_ws_new(arm);
     flex_tracker *col = flex_tracker_new(flex_arm_ncoords(arm)), *row = flex_tracker_new(flex_arm_ncoords(arm));
+    cli_outs *outs = cli_outs_new();
+    cli_outs_model_inputs(outs, &o);
+    cli_out *picture = cli_outs_add(outs, "--plot", plot, CLI_OUT_NAMED);
+    if (cli_outs_open(outs)) goto done;
     if (!ws || !col || !row) { cli_error("out of memory"); goto done; }
     if (nj < 3) { cli_error("map: the arm has %d joints; the map varies joints 2 and 3", nj); goto done; }
     if (o.at && cli_parse_angles(o.at, nj, deg, err, sizeof err)) { cli_error("--at %s", err); goto done; }
@@ -152,7 +156,7 @@ int cmd_map(int argc, char **argv)
         else snprintf(title, sizeof title, "Workspace map: flexible mode %ld%s%s", mode, family ? " of family " : "",
                       family == 't' ? "t" : family == 'r' ? "r" : "");
         snprintf(zl, sizeof zl, "frequency [%s]", what_unit);
-        if (plot_map(plot, title, "theta2 [deg]", "theta3 [deg]", zl, (int)n2, (int)n3, x, y, z, err, sizeof err)) {
+        if (plot_map(picture, title, "theta2 [deg]", "theta3 [deg]", zl, (int)n2, (int)n3, x, y, z, err, sizeof err)) {
             cli_error("--plot %s", err);
             goto done;
         }
@@ -169,8 +173,9 @@ int cmd_map(int argc, char **argv)
             } else if (isfinite(v)) printf("%10.4f %10.4f %14.6f\n", x[i], y[j], v);
             else printf("%10.4f %10.4f %14s\n", x[i], y[j], "-");
         }
-    rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
+    rc = cli_outs_commit(outs);
 done:
+    cli_outs_free(outs);
     free(x);
     free(y);
     free(z);

@@ -195,15 +195,16 @@ int cmd_simulate(int argc, char **argv)
     unsigned locks = 0;
     char err[FIO_ERRLEN];
     flex_ws *ws = flex_ws_new(arm);
-    cli_out out = { 0 };
+    cli_outs *outs = cli_outs_new();
+    cli_outs_model_inputs(outs, &o);
+    cli_outs_input(outs, "--at-configs", a.at_configs);
+    cli_out *out = cli_outs_add(outs, "--out", out_path, CLI_OUT_STREAM);   /* "-" or none: stdout */
     FILE *fp = stdout;
+    if (cli_outs_open(outs)) { rc = EXIT_USAGE; goto done; }
+    if (out) fp = cli_out_fp(out);
     if (!ws) { rc = cli_error("out of memory"); goto done; }
     if (o.lock && fio_parse_locks(o.lock, nj, &locks, err, sizeof err)) { rc = cli_error("--lock %s", err); goto done; }
     if (flex_ws_set_locks(ws, locks) != FLEX_OK) { rc = cli_error("%s", flex_ws_errmsg(ws)); goto done; }
-    if (out_path) {
-        if (cli_out_open(&out, out_path, err, sizeof err)) { rc = cli_error("%s", err); goto done; }
-        fp = out.fp;
-    }
     if (sa.sweep) {
         rc = write_sweep(fp, arm, ws, &o, &sa, locks, noise, seed);
         goto finish;
@@ -261,13 +262,9 @@ int cmd_simulate(int argc, char **argv)
     fio_configs_close(at);
     ident_sim_free(sim);
 finish:
-    if (out_path) {
-        if (rc == EXIT_OK && cli_out_commit(&out, err, sizeof err)) rc = cli_error("%s", err);
-        else if (rc != EXIT_OK) cli_out_abort(&out);
-    } else if (fflush(stdout) != 0 && rc == EXIT_OK) {
-        rc = cli_error("writing the output failed");
-    }
+    if (rc == EXIT_OK) rc = cli_outs_commit(outs);   /* flushes stdout too */
 done:
+    cli_outs_free(outs);
     flex_ws_free(ws);
     flex_arm_free(arm);
     return rc;

@@ -1,17 +1,16 @@
 /* plot.c: pictures with PLplot (its svg and pngcairo devices render without a display),
  * loaded on the first picture (plplot_api.h). White page, a fixed palette so the families keep
- * their colours in every picture, titles, axis labels and legends on every panel. */
+ * their colours in every picture, titles, axis labels and legends on every panel. Each
+ * picture is an output of the command's output set (output.h), drawn into its temporary. */
 #include "plot.h"
 #include "plplot_api.h"
 
 #include <dlfcn.h>
-#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 /* palette entries 2.. (0 is the background, 1 the axes and text, GRID the grid lines) */
 enum { GRID = 2 + PLOT_NCOLORS };
@@ -60,19 +59,13 @@ int plot_check_path(const char *path, char *err, size_t errlen)
     return -1;
 }
 
-/* Open a temporary file next to path and start PLplot on it. */
-static int begin(const char *path, char *tmp, size_t tmplen, char *err, size_t errlen)
+/* Start PLplot on the output's file (a temporary of the output set: output.h). */
+static int begin(const cli_out *out, char *err, size_t errlen)
 {
+    const char *path = cli_out_name(out);
     if (plot_check_path(path, err, errlen) || !plplot_load(err, errlen)) return -1;
-    snprintf(tmp, tmplen, "%s.tmpXXXXXX", path);
-    int fd = mkstemp(tmp);
-    if (fd < 0) { snprintf(err, errlen, "%s: cannot write there: %s", path, strerror(errno)); return -1; }
-    mode_t mask = umask(0);   /* as a file the user wrote, not mkstemp's private mode */
-    umask(mask);
-    fchmod(fd, 0666 & ~mask);
-    close(fd);
     pl.plsdev(device_of(path));
-    pl.plsfnam(tmp);
+    pl.plsfnam(cli_out_path(out));
     pl.plspage(0, 0, 1000, 750, 0, 0);
     pl.plscolbg(255, 255, 255);
     pl.plinit();
@@ -83,16 +76,13 @@ static int begin(const char *path, char *tmp, size_t tmplen, char *err, size_t e
     return 0;
 }
 
-static int finish(const char *path, const char *tmp, char *err, size_t errlen)
+/* PLplot reports no write error: an empty file is the sign of one. */
+static int finish(const cli_out *out, char *err, size_t errlen)
 {
     pl.plend();
-    FILE *fp = fopen(tmp, "rb");
-    long size = -1;
-    if (fp && fseek(fp, 0, SEEK_END) == 0) size = ftell(fp);
-    if (fp) fclose(fp);
-    if (size <= 0 || rename(tmp, path) != 0) {
-        snprintf(err, errlen, "%s: the picture could not be written", path);
-        unlink(tmp);
+    struct stat st;
+    if (stat(cli_out_path(out), &st) != 0 || st.st_size <= 0) {
+        snprintf(err, errlen, "%s: the picture could not be written", cli_out_name(out));
         return -1;
     }
     return 0;
@@ -191,11 +181,10 @@ static void draw_panel(const plot_panel *p)
     }
 }
 
-int plot_panels(const char *path, int npanels, const plot_panel *panels, char *err, size_t errlen)
+int plot_panels(const cli_out *out, int npanels, const plot_panel *panels, char *err, size_t errlen)
 {
-    char tmp[4096];
-    if (npanels < 1) { snprintf(err, errlen, "%s: nothing to plot", path); return -1; }
-    if (begin(path, tmp, sizeof tmp, err, errlen)) return -1;
+    if (npanels < 1) { snprintf(err, errlen, "%s: nothing to plot", cli_out_name(out)); return -1; }
+    if (begin(out, err, errlen)) return -1;
     pl.pladv(0);
     double gap = 0.16, h = (0.84 - (npanels - 1) * gap) / npanels;   /* room for labels and titles */
     for (int i = 0; i < npanels; i++) {
@@ -203,19 +192,18 @@ int plot_panels(const char *path, int npanels, const plot_panel *panels, char *e
         pl.plvpor(0.1, 0.95, top - h, top);
         draw_panel(&panels[i]);
     }
-    return finish(path, tmp, err, errlen);
+    return finish(out, err, errlen);
 }
 
-int plot_map(const char *path, const char *title, const char *xlabel, const char *ylabel,
+int plot_map(const cli_out *out, const char *title, const char *xlabel, const char *ylabel,
              const char *zlabel, int nx, int ny, const double *x, const double *y, const double *z,
              char *err, size_t errlen)
 {
     enum { NLEVELS = 21 };
-    char tmp[4096];
     double zmin = INFINITY, zmax = -INFINITY;
     for (int i = 0; i < nx * ny; i++)
         if (isfinite(z[i])) { zmin = fmin(zmin, z[i]); zmax = fmax(zmax, z[i]); }
-    if (nx < 2 || ny < 2 || !isfinite(zmin)) { snprintf(err, errlen, "%s: nothing to map", path); return -1; }
+    if (nx < 2 || ny < 2 || !isfinite(zmin)) { snprintf(err, errlen, "%s: nothing to map", cli_out_name(out)); return -1; }
     if (zmax - zmin < 1e-12 * fmax(1, fabs(zmax))) { zmin -= 0.5; zmax += 0.5; }
     /* the grid as PLplot takes it: a row pointer per x */
     PLFLT *cells = malloc((size_t)nx * (size_t)ny * sizeof *cells), **grid = malloc((size_t)nx * sizeof *grid);
@@ -223,7 +211,7 @@ int plot_map(const char *path, const char *title, const char *xlabel, const char
     for (int i = 0; i < nx; i++) grid[i] = cells + (size_t)ny * (size_t)i;
     for (int i = 0; i < nx; i++)
         for (int j = 0; j < ny; j++) grid[i][j] = isfinite(z[i + nx * j]) ? z[i + nx * j] : zmin - 1;
-    if (begin(path, tmp, sizeof tmp, err, errlen)) { free(cells); free(grid); return -1; }
+    if (begin(out, err, errlen)) { free(cells); free(grid); return -1; }
     PLFLT levels[NLEVELS];
     for (int k = 0; k < NLEVELS; k++) levels[k] = zmin + (zmax - zmin) * k / (NLEVELS - 1);
     pl.pladv(0);
@@ -250,5 +238,5 @@ int plot_map(const char *path, const char *title, const char *xlabel, const char
                0, 0, 0, 0, 1, label_opts, labels, 1, axis_opts, ticks, sub_ticks, n_values, (const PLFLT *const *)values);
     free(cells);
     free(grid);
-    return finish(path, tmp, err, errlen);
+    return finish(out, err, errlen);
 }

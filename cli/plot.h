@@ -1,8 +1,11 @@
 /* plot.h: the pictures (PLplot, rendered headless to SVG or PNG by the file's extension):
  * panels of line or point series with titles, axis labels and legends, and filled maps.
- * Files are written to a temporary name and renamed, like every output. */
+ * Each picture is an output of the command's output set (output.h, CLI_OUT_NAMED): drawn into
+ * its temporary, put in place with the other outputs. */
 #ifndef IDENT_PLOT_H
 #define IDENT_PLOT_H
+
+#include "output.h"
 
 #include <stddef.h>
 
@@ -31,11 +34,11 @@ enum { PLOT_T = 0, PLOT_R = 1, PLOT_GREY = 7, PLOT_NCOLORS = 8 };
 /* 0 if PATH ends in .svg or .png; -1 with a message otherwise. */
 int plot_check_path(const char *path, char *err, size_t errlen);
 
-/* Stacked panels on one page; 0 ok, -1 with "PATH: why" in err (nothing written). */
-int plot_panels(const char *path, int npanels, const plot_panel *panels, char *err, size_t errlen);
+/* Stacked panels on one page, into out; 0 ok, -1 with "PATH: why" in err. */
+int plot_panels(const cli_out *out, int npanels, const plot_panel *panels, char *err, size_t errlen);
 
 /* A filled contour map z(x_i, y_j), z[i + nx*j], with a colour bar; NAN cells are left blank. */
-int plot_map(const char *path, const char *title, const char *xlabel, const char *ylabel,
+int plot_map(const cli_out *out, const char *title, const char *xlabel, const char *ylabel,
              const char *zlabel, int nx, int ny, const double *x, const double *y, const double *z,
              char *err, size_t errlen);
 
