@@ -398,8 +398,7 @@ int cmd_fit(int argc, char **argv)
     ident_fit_set_cancel(f, cancel_requested, NULL);
 
     struct sigaction sa = { 0 };
-    sa.sa_handler = on_sigint;
-    sa.sa_flags = (int)SA_RESETHAND;   /* a second Ctrl-C ends the process */
+    sa.sa_handler = on_sigint;   /* a second Ctrl-C ends the process (on_sigint) */
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
     ident_status st = a.evaluate ? ident_fit_evaluate(f) : ident_fit_run(f);
