@@ -54,14 +54,17 @@ static const char fit_usage[] =
     "                     --params-in, a calibration made before judged on these data)\n"
     "  --params-in F      parameter values from a --params-out CSV (before --set)\n"
     "  --quiet            no report on stdout (outputs only)\n"
-    "  --params-out F     CSV name,value,stderr,initial,lower,upper,ci_low,ci_high\n"
+    "  --params-out F     CSV name,value,stderr,initial,lower,upper,ci_low,ci_high (`-`:\n"
+    "                     standard output, with --quiet)\n"
     "  --residuals-out F  CSV config,theta*_deg,family,measured,predicted,model_mode,residual_rel,\n"
     "                     mode_label,z,flag,test,sigma (flag: ignored, unpaired or outlier)\n"
     "  --plot F.svg|F.png predicted against measured, and the residuals per configuration,\n"
     "                     before and after the fit\n"
     "\n"
-    "Exit status 0 fitted, 1 no finite point found, 2 bad input. Ctrl-C stops the search and\n"
-    "reports the best point found so far.\n";
+    "Outputs are checked before the fit starts and written all or none; none may be an input\n"
+    "(flexid(1), OUTPUT FILES). Exit status 0 fitted, 1 no finite point found, 2 bad input or\n"
+    "a failed write. Ctrl-C stops the search and reports the best point found so far; a\n"
+    "second Ctrl-C ends the process.\n";
 
 enum { OPT_FREE = 2300, OPT_BOUND, OPT_STARTS, OPT_SEED, OPT_ALGO, OPT_THREADS, OPT_MAXEVAL,
        OPT_CV, OPT_QUIET, OPT_PARAMS_OUT, OPT_RESID_OUT, OPT_PLOT, OPT_LOSS, OPT_LOSS_SCALE, OPT_UNPAIRED,
