@@ -355,7 +355,8 @@ int cli_outs_open(cli_outs *s)
                 return cli_error("%s %s and %s %s are the same file", p->option, p->path, o->option, o->path);
         }
     }
-    install_handlers();
+    for (int i = 0; i < s->nout; i++)   /* only a command with temporaries needs the handler */
+        if (s->out[i].to != T_STDOUT) install_handlers();
     for (int i = 0; i < s->nout; i++)
         if (create_temporary(&s->out[i])) {
             abort_all(s);

@@ -1,4 +1,5 @@
-/* fuzz_sweep.c: the swept-sine CSV reader and the peak finder on what it accepts. */
+/* fuzz_sweep.c: the swept-sine reader (instrument exports: preamble, delimiters, units) and the
+ * peak finder on what it accepts. */
 #include "fio.h"
 #include "fuzz_util.h"
 
@@ -7,7 +8,10 @@
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     ident_sweep *s;
-    if (fio_read_sweep(fuzz_file(data, size, ".csv"), IDENT_UNIT_NORM, &s, NULL) == FIO_OK) {
+    /* with and without a fallback unit, by the input's length */
+    fio_sweep_opts o = fio_sweep_opts_default();
+    o.has_unit = (int)(size & 1);
+    if (fio_read_sweep_opts(fuzz_file(data, size, ".csv"), &o, &s, NULL) == FIO_OK) {
         ident_found_peak found[64];
         int n = 0;
         ident_find_peaks(s, 3, found, 64, &n);
