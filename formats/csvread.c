@@ -23,6 +23,7 @@ struct csvr_s {
     int row_start;               /* line the row being parsed started on (0: none yet) */
     int first;                   /* before the first line (BOM check) */
     unsigned char delim;         /* field delimiter (',' unless csvr_set_delim) */
+    unsigned char options;       /* libcsv's (CSV_OPTIONS unless csvr_set_strict) */
     int eof;
     /* the completed row */
     int nfields, ready, row_line;
@@ -44,7 +45,7 @@ static int is_blank_not_tab(unsigned char c) { return c == ' '; }
 
 static void parser_init(csvr *r)
 {
-    csv_init(&r->parser, CSV_OPTIONS);
+    csv_init(&r->parser, r->options);
     csv_set_delim(&r->parser, r->delim);
     if (r->delim == '\t') csv_set_space_func(&r->parser, is_blank_not_tab);
 }
@@ -94,6 +95,7 @@ static csvr *open_stream(FILE *fp, int own_fp, const char *name, char *err, size
     r->fp = fp;
     r->own_fp = own_fp;
     r->delim = ',';
+    r->options = CSV_OPTIONS;
     parser_init(r);
     r->first = 1;
     return r;
@@ -126,6 +128,13 @@ csvr *csvr_open_kept(const char *path, char *err, size_t errlen)
         return NULL;
     }
     return open_stream(fp, 1, "<stdin>", err, errlen);
+}
+
+void csvr_set_strict(csvr *r, int strict)
+{
+    r->options = strict ? CSV_OPTIONS : CSV_OPTIONS & ~CSV_STRICT;
+    csv_free(&r->parser);
+    parser_init(r);
 }
 
 void csvr_set_delim(csvr *r, char delim)

@@ -24,6 +24,10 @@ void csvr_close(csvr *r);                 /* NULL-safe */
 /* The field delimiter (',' by default; ';' and '\t' for other exports); before the first
  * csvr_next, or after csvr_rewind. Kept across rewinds. */
 void csvr_set_delim(csvr *r, char delim);
+/* Strict quoting (the default): a quote inside an unquoted field is an error. Not strict: it is
+ * a character like any other (an inch mark in an instrument's preamble: 1/4" sensor). A quoted
+ * field left open at the end of the file is an error either way. Same timing as csvr_set_delim. */
+void csvr_set_strict(csvr *r, int strict);
 /* Start again from the beginning (not for standard input unless opened with csvr_open_kept).
  * 0 ok, -1 failure. */
 int csvr_rewind(csvr *r);

@@ -79,6 +79,7 @@ static void scan_top(csvr *in, char delim, const sweep_overrides *ov, const fio_
         return;
     }
     csvr_set_delim(in, delim);
+    csvr_set_strict(in, 0);   /* free text above the header may hold an inch mark */
     int got, rows = 0;
     while ((got = csvr_next(in)) == 1) {
         if (blank_row(in)) continue;

@@ -70,6 +70,8 @@ static void split_field(const char *text, field *f)
 {
     memset(f, 0, sizeof *f);
     copy_trimmed(f->raw, text, strlen(text), 0);
+    for (char *c = f->raw; *c; c++)   /* a quoted field may span lines: one line in messages */
+        if ((unsigned char)*c < ' ') *c = ' ';
     copy_trimmed(f->lower, text, strlen(text), 1);
     snprintf(f->name, sizeof f->name, "%s", f->lower);
     f->meaning = meaning_of(f->lower);

@@ -65,8 +65,8 @@ write('underscore.csv', 'freq_hz,mag_db,phase_deg\n'
 # exactly as `flexid bode --format csv` writes it: no unit on freq (the caller's unit), dB
 write('bode.csv', 'freq,magnitude_db,phase_deg\n'
       + rows(lambda f, h: '%.10g,%.8g,%.6g\n' % (f, db(h), deg(h))))
-# a data logger: a bare preamble (one line with commas in it), kHz, mixed case, |H| linear
-write('logger.txt', 'Test log 12\nOperator: A. Smith, shift 2, bench B\nSensor: tip accelerometer\n'
+# a data logger: a bare preamble (commas and an inch mark in it), kHz, mixed case, |H| linear
+write('logger.txt', 'Test log 12\nOperator: A. Smith, shift 2, bench B\nSensor: 1/4" tip accelerometer\n'
       'Freq [kHz],|H| [lin],Phase_Deg\n'
       + rows(lambda f, h: '%.12g,%.12g,%.10g\n' % (f / 1000, abs(h), deg(h))))
 # semicolons with a trailing delimiter, decimal commas, Real/Imag and a column not used
