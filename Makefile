@@ -81,7 +81,9 @@ FUZZ_TARGETS := arm peaks sweep spec cli
 UNIT_TESTS  := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce \
                $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads
 CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli
-TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
+# statistical checks that run hundreds of fits: too slow under valgrind, so not in memcheck
+TRUST_TESTS := $(BUILD)/test_trust
+TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(TRUST_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
 
 .PHONY: all test bench deps deps-ci clean sanitize memcheck limits fuzz fuzzers help install uninstall \
         layers check-plplot
@@ -166,7 +168,7 @@ $(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
 # black-box tests of the command line: they run $(BUILD)/flexid and link nothing of ours but
 # the test harness
-$(CLI_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/cli_harness.o $(BUILD)/tests/check_harness.o
+$(CLI_TESTS) $(TRUST_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/cli_harness.o $(BUILD)/tests/check_harness.o
 	$(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) -lm
 # fuzz targets: as replay tests (every seed and regression input, in `make test`) and as fuzzers
 $(BUILD)/tests/fuzz/replay_%.o: tests/fuzz/replay.c

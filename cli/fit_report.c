@@ -102,6 +102,8 @@ void fit_print_diag(FILE *fp, const ident_fit *f, const ident_diag *g)
     case IDENT_DIAG_OUTLIERS:
         fprintf(fp, "%d peak%s flagged as outlier%s (standardized residual beyond the test; see the flag column)",
                 g->count, g->count > 1 ? "s" : "", g->count > 1 ? "s" : "");
+        if (ident_fit_get_loss(f, NULL) == IDENT_LOSS_L2)   /* a few bad peaks drag an l2 fit, which flags good ones */
+            fprintf(fp, "; the l2 loss lets outliers pull the fit: compare with --loss cauchy or --loss soft_l1");
         break;
     case IDENT_DIAG_CONFIG_OUTLIERS:
         fprintf(fp, "%d configuration%s whose residuals stand out together (see the per-configuration table)", g->count,
@@ -142,10 +144,17 @@ void fit_print_verdict(FILE *fp, const ident_fit *f)
         }
         break;
     case IDENT_VERDICT_MISFIT:
-        if (s.has_sigma && s.chi2_p < 0.01)
-            fprintf(fp, "misfit beyond the noise - chi-square %.4g at %d degrees of freedom (p = %.2g)", s.chi2, s.dof, s.chi2_p);
-        else fprintf(fp, "misfit beyond the noise -");
-        if (s.outliers) fprintf(fp, " %d outlier peak%s", s.outliers, s.outliers > 1 ? "s" : "");
+        if (s.outliers && s.has_sigma && s.dof_inliers > 0) {   /* say whether the rest fit */
+            fprintf(fp, "misfit beyond the noise - %d outlier peak%s (listed below); without %s chi-square %.4g at %d "
+                        "degrees of freedom (p = %.2g)%s", s.outliers, s.outliers > 1 ? "s" : "", s.outliers > 1 ? "them" : "it",
+                    s.chi2_inliers, s.dof_inliers, s.chi2_inliers_p,
+                    s.chi2_inliers_p < 0.01 ? ", a misfit beyond them too" : ", the rest at the level of the given sigma");
+        } else {
+            if (s.has_sigma && s.chi2_p < 0.01)
+                fprintf(fp, "misfit beyond the noise - chi-square %.4g at %d degrees of freedom (p = %.2g)", s.chi2, s.dof, s.chi2_p);
+            else fprintf(fp, "misfit beyond the noise -");
+            if (s.outliers) fprintf(fp, " %d outlier peak%s", s.outliers, s.outliers > 1 ? "s" : "");
+        }
         if (s.config_outliers) fprintf(fp, "%s %d configuration%s standing out", s.outliers ? "," : "", s.config_outliers,
                                        s.config_outliers > 1 ? "s" : "");
         fputc('\n', fp);

@@ -4,7 +4,8 @@
  * reaches the level of a 95% interval: S_min (1 + t^2 / dof) with an estimated noise,
  * S_min + t^2 with sigma (t the quantile of the symmetric intervals). The crossing is then
  * bisected. Unlike the symmetric intervals these follow a skewed or flat cost and show a
- * parameter that stays undetermined up to its bound (the end is marked open). */
+ * parameter that stays undetermined up to its bound (the end is marked open), and they span
+ * every other minimum found whose cost is below the level. */
 #include "ident_impl.h"
 
 #include <math.h>
@@ -67,6 +68,39 @@ static double profile_cost(const ident_fit *f, int j, double x, double *warm)
     return cost;
 }
 
+/* Walks parameter j from x (search scale; warm: the other parameters there) towards one side
+ * until the profile cost reaches target, then bisects the crossing. The end (search scale) into
+ * *end; 1 when the walk reached the bound or gave up below the level (an open end), else 0. */
+static int profile_walk(const ident_fit *f, int j, int side, double x, const double *warm_start, double h0,
+                        double target, double *end)
+{
+    double lb = ident_to_search(&f->o, j, f->o.lower[j]), ub = ident_to_search(&f->o, j, f->o.upper[j]);
+    double sign = side ? 1 : -1, edge = side ? ub : lb, xin = x, h = h0;
+    double warm[IDENT_MAX_FREE];
+    memcpy(warm, warm_start, (size_t)f->o.nfree * sizeof *warm);
+    for (int step = 0; step < MAX_STEPS; step++) {
+        double xs = xin + sign * h;
+        int at_edge = side ? xs >= edge : xs <= edge;
+        if (at_edge) xs = edge;
+        double c = profile_cost(f, j, xs, warm);
+        if (isfinite(c) && c >= target) {   /* crossed: bisect between xin and xs */
+            double lo = xin, hi = xs;
+            for (int b = 0; b < BISECTIONS; b++) {
+                double mid = (lo + hi) / 2, cm = profile_cost(f, j, mid, warm);
+                if (isfinite(cm) && cm >= target) hi = mid;
+                else lo = mid;
+            }
+            *end = (lo + hi) / 2;
+            return 0;
+        }
+        if (at_edge) { *end = edge; return 1; }
+        xin = xs;
+        h *= 1.6;
+    }
+    *end = xin;
+    return 1;
+}
+
 ident_status ident_fit_profile(ident_fit *f)
 {
     if (!f) return IDENT_EINVAL;
@@ -85,40 +119,29 @@ ident_status ident_fit_profile(ident_fit *f)
         double se = f->o.log_scale[j] ? f->se[j] / f->value[j] : f->se[j];
         double h0 = isfinite(se) && se > 0 ? se : 0.05 * span;
         h0 = fmin(fmax(h0, 1e-4 * span), 0.25 * span);
+        double end[2];
         f->ci_open[j] = 0;
-        for (int side = 0; side < 2; side++) {
-            double sign = side ? 1 : -1, edge = side ? ub : lb, xin = x0, h = h0, end = edge;
-            double warm[IDENT_MAX_FREE];
-            memcpy(warm, f->value, (size_t)nf * sizeof *warm);
-            int found = 0;
-            for (int step = 0; step < MAX_STEPS && !found; step++) {
-                double x = xin + sign * h;
-                int at_edge = side ? x >= edge : x <= edge;
-                if (at_edge) x = edge;
-                double c = profile_cost(f, j, x, warm);
-                if (isfinite(c) && c >= target) {   /* crossed: bisect between xin and x */
-                    double lo = xin, hi = x;
-                    for (int b = 0; b < BISECTIONS; b++) {
-                        double mid = (lo + hi) / 2, cm = profile_cost(f, j, mid, warm);
-                        if (isfinite(cm) && cm >= target) hi = mid;
-                        else lo = mid;
-                    }
-                    end = (lo + hi) / 2;
-                    found = 1;
-                } else if (at_edge) {
-                    end = edge;
-                    f->ci_open[j] |= side ? 2 : 1;
-                    found = 1;
-                } else {
-                    xin = x;
-                    h *= 1.6;
+        for (int side = 0; side < 2; side++)
+            if (profile_walk(f, j, side, x0, f->value, h0, target, &end[side])) f->ci_open[j] |= side ? 2 : 1;
+        /* Another minimum below the level belongs to the confidence set too (its own cost bounds
+         * the profile there): the interval spans it, walked on from it, so that a likelihood
+         * with two basins the data cannot tell apart is not reported as one narrow interval. */
+        for (int b = 1; b < f->nbasins; b++) {
+            const ident_basin *bs = &f->basin[b];
+            if (!(bs->cost <= target)) continue;
+            double xb = ident_to_search(&f->o, j, bs->value[j]);
+            for (int side = 0; side < 2; side++) {
+                if (side ? xb <= end[1] : xb >= end[0]) continue;
+                double e;
+                int open = profile_walk(f, j, side, xb, bs->value, h0, target, &e);
+                if (side ? e > end[1] : e < end[0]) {
+                    end[side] = e;
+                    f->ci_open[j] = (f->ci_open[j] & ~(side ? 2 : 1)) | (open ? (side ? 2 : 1) : 0);
                 }
             }
-            if (!found) f->ci_open[j] |= side ? 2 : 1;
-            double v = ident_to_param(&f->o, j, end);
-            if (side) f->ci_high[j] = v;
-            else f->ci_low[j] = v;
         }
+        f->ci_low[j] = ident_to_param(&f->o, j, end[0]);
+        f->ci_high[j] = ident_to_param(&f->o, j, end[1]);
     }
     f->profiled = 1;
     return IDENT_OK;

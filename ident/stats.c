@@ -148,7 +148,8 @@ ident_status ident_statistics(ident_fit *f, char *msg)
     s->has_sigma = all_sigma && rows > 0;
     s->rank = 0;
     s->dof = 0;
-    s->chi2 = s->chi2_p = s->scale = s->t_quantile = NAN;
+    s->chi2 = s->chi2_p = s->scale = s->t_quantile = s->chi2_inliers = s->chi2_inliers_p = NAN;
+    s->dof_inliers = 0;
     s->outliers = s->config_outliers = 0;
     for (int j = 0; j < nf; j++) {
         f->sv[j] = 0;
@@ -252,6 +253,7 @@ ident_status ident_statistics(ident_fit *f, char *msg)
     }
     /* outlier test: Bonferroni over the paired peaks, two-sided 5% family-wise */
     double qz = s->has_sigma ? ident_normal_quantile(1 - 0.025 / rows) : ident_t_quantile(1 - 0.025 / rows, s->dof);
+    double chi2_in = 0;
     double *zc = calloc((size_t)(d->nconfigs > 0 ? d->nconfigs : 1), sizeof *zc);
     int *nc = calloc((size_t)(d->nconfigs > 0 ? d->nconfigs : 1), sizeof *nc);
     for (int i = 0; i < rows; i++) {
@@ -269,10 +271,16 @@ ident_status ident_statistics(ident_fit *f, char *msg)
             f->after[pk].flags |= IDENT_PEAK_OUTLIER;
             s->outliers++;
         }
-        if (zc && nc && isfinite(z)) {
+        else if (zc && nc && isfinite(z)) {   /* a single outlier is said already */
             zc[d->peaks[pk].config] += z * z;
             nc[d->peaks[pk].config]++;
         }
+        if (s->has_sigma && !(f->after[pk].flags & IDENT_PEAK_OUTLIER)) chi2_in += r[i] * r[i];
+    }
+    s->dof_inliers = s->dof - s->outliers;
+    if (s->has_sigma && s->dof_inliers > 0) {
+        s->chi2_inliers = chi2_in;
+        s->chi2_inliers_p = ident_chisq_upper(chi2_in, s->dof_inliers);
     }
     /* a configuration whose residuals stand out together: chi-square of its z, Bonferroni
      * over the configurations */

@@ -78,7 +78,8 @@ class _FitSummary(ctypes.Structure):
     _fields_ = [("before", _Summary), ("after", _Summary), ("evaluations", _I), ("objective_calls", _I),
                 ("starts", _I), ("unconverged", _I), ("stopped", _I), ("nlopt_status", _I), ("best_start", _I),
                 ("rank", _I), ("dof", _I), ("has_sigma", _I), ("chi2", _D), ("chi2_p", _D), ("scale", _D),
-                ("t_quantile", _D), ("outliers", _I), ("config_outliers", _I), ("aicc", _D), ("bic", _D)]
+                ("t_quantile", _D), ("outliers", _I), ("config_outliers", _I), ("aicc", _D), ("bic", _D),
+                ("chi2_inliers", _D), ("chi2_inliers_p", _D), ("dof_inliers", _I)]
 
 
 class _Residual(ctypes.Structure):

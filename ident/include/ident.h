@@ -287,6 +287,9 @@ typedef struct {
     double t_quantile;              /* the t-quantile of the 95% intervals */
     int outliers, config_outliers;  /* peaks and configurations flagged */
     double aicc, bic;               /* information criteria of the fit (docs/cli.md, compare) */
+    double chi2_inliers, chi2_inliers_p;   /* with sigma: chi2 over the peaks not flagged as
+                                              outliers and its p-value at dof_inliers (NAN without) */
+    int dof_inliers;                /* dof - outliers */
 } ident_fit_summary;
 
 int ident_fit_nfree(const ident_fit *f);
