@@ -1,14 +1,17 @@
 /* cmd_peaks.c: `flexid peaks`: resonance peaks of a measured sweep (docs/cli.md), printed as
  * measured-peaks rows, so that `flexid peaks sweep.csv ... | flexid fit -` calibrates the arm. */
+#include "campaign.h"
 #include "cli.h"
 #include "commands.h"
+#include "output.h"
 
 #include <math.h>
 #include <string.h>
 
 static const char peaks_usage[] =
-    "usage: flexid peaks SWEEP.csv [--arm FILE] [--config ID] [--at TH1,TH2,TH3] [--lock J,...]\n"
-    "                   [--family t|r] [--prominence DB]\n"
+    "usage: flexid peaks SWEEP.csv --at TH1,TH2,TH3 [--config ID] [--lock J,...] [--family t|r]\n"
+    "                   [--arm FILE] [--prominence DB]\n"
+    "       flexid peaks --campaign MANIFEST.csv [--out PEAKS.csv] [--arm FILE] [--prominence DB]\n"
     "\n"
     "Finds the resonance peaks of a swept-sine response (CSV freq,magnitude[,phase_deg], linear\n"
     "magnitude, increasing frequency; `-` = stdin): local maxima standing at least DB (default\n"
@@ -16,13 +19,20 @@ static const char peaks_usage[] =
     "count), refined between grid points by a parabola in (log f, dB), with a half-power damping\n"
     "estimate. Prints them in the measured-peaks format of `flexid fit` (config, the angles of\n"
     "--at, family, freq in the sweep's own unit, empty sigma, lock) with the extra columns zeta and\n"
-    "prominence_db. Defaults: --config sweep, angles 0.\n";
+    "prominence_db. --at is required: where the arm stood (--config names it, default sweep).\n"
+    "\n"
+    "--campaign reads a manifest of tests (test,sweep,theta1_deg..,lock,input,output[,unit]\n"
+    "[,exclude][,family]; docs/file-formats.md), finds the peaks of every test's sweep inside its\n"
+    "band and outside its excluded ranges, and writes one merged peaks file (stdout, or --out\n"
+    "written completely or not at all): config is the test id; columns\n"
+    "config,theta*_deg,family,freq,sigma,lock,unit,test,input,output,zeta,prominence_db,quality.\n"
+    "`flexid fit PEAKS.csv` then pairs each peak only with a mode its test can show.\n";
 
-enum { OPT_CONFIG = 2500, OPT_FAMILY, OPT_PROMINENCE };
+enum { OPT_CONFIG = 2500, OPT_FAMILY, OPT_PROMINENCE, OPT_CAMPAIGN, OPT_OUT };
 enum { MAX_FOUND = 1000 };
 
 typedef struct {
-    const char *config, *family;
+    const char *config, *family, *campaign, *out;
     double prominence;
 } peaks_args;
 
@@ -39,6 +49,8 @@ static int peaks_option(void *ctx, int id, const char *arg)
         if (strcmp(arg, "t") && strcmp(arg, "r")) return cli_error("--family %s: t or r", arg);
         a->family = arg;
         return 0;
+    case OPT_CAMPAIGN: a->campaign = arg; return 0;
+    case OPT_OUT: a->out = arg; return 0;
     case OPT_PROMINENCE:
         if (fio_parse_double(arg, &a->prominence) || !(a->prominence > 0))
             return cli_error("--prominence %s: a positive number of dB", arg);
@@ -47,18 +59,81 @@ static int peaks_option(void *ctx, int id, const char *arg)
     return EXIT_USAGE;
 }
 
+/* One merged peaks file of a campaign: every test's peaks, the test's pose, lock and unit. */
+static void write_campaign_peaks(FILE *fp, const campaign *c)
+{
+    const ident_data *d = c->data;
+    int nj = ident_data_njoints(d);
+    fprintf(fp, "# peaks of the campaign %s (flexid peaks --campaign)\n", c->manifest);
+    fprintf(fp, "config");
+    fio_angle_header(fp, nj);
+    fprintf(fp, ",family,freq,sigma,lock,unit,test,input,output,zeta,prominence_db,quality\n");
+    for (int k = 0; k < ident_data_npeaks(d); k++) {
+        const ident_peak *p = ident_data_peak(d, k);
+        int ci = ident_data_peak_config(d, k);
+        const fio_test *t = &c->tests[ci];
+        const campaign_peak *e = &c->peaks[k];
+        char lockcol[3 * FLEX_MAX_JOINTS + 1];
+        fio_format_locks(t->locks, nj, lockcol, sizeof lockcol);
+        fio_csv_field(fp, t->id);
+        for (int j = 0; j < nj; j++) fprintf(fp, ",%.10g", t->deg[j]);
+        fprintf(fp, ",%s,%.8g,", p->family ? (char[2]){ p->family, 0 } : "", p->freq);
+        if (p->sigma > 0) fprintf(fp, "%.4g", p->sigma);
+        fprintf(fp, ",%s,%s,", lockcol, ident_unit_name(p->unit));
+        fio_csv_field(fp, t->id);
+        fprintf(fp, ",tau%d,", t->input);
+        fio_csv_field(fp, t->output);
+        fputc(',', fp);
+        if (isfinite(e->zeta)) fprintf(fp, "%.4g", e->zeta);
+        fprintf(fp, ",%.3g,", e->prominence);
+        if (isfinite(e->quality)) fprintf(fp, "%.3g", e->quality);
+        fputc('\n', fp);
+    }
+}
+
+static int run_campaign(const cli_model_opts *o, const peaks_args *pa)
+{
+    char err[FIO_ERRLEN];
+    cli_out out = { 0 };
+    campaign c;
+    memset(&c, 0, sizeof c);
+    flex_arm *arm = cli_load_arm(o);
+    if (!arm) return EXIT_USAGE;
+    int rc = EXIT_USAGE;
+    if (pa->out && cli_out_open(&out, pa->out, err, sizeof err)) { cli_error("%s", err); goto done; }
+    if ((rc = campaign_load(&c, pa->campaign, arm, pa->prominence))) goto done;
+    write_campaign_peaks(out.fp ? out.fp : stdout, &c);
+    if (out.fp) rc = cli_out_commit(&out, err, sizeof err) ? cli_error("%s", err) : EXIT_OK;
+    else rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
+done:
+    cli_out_abort(&out);
+    campaign_free(&c);
+    flex_arm_free(arm);
+    return rc;
+}
+
 int cmd_peaks(int argc, char **argv)
 {
     static const struct option options[] = {
         { "config", required_argument, NULL, OPT_CONFIG }, { "family", required_argument, NULL, OPT_FAMILY },
-        { "prominence", required_argument, NULL, OPT_PROMINENCE },
+        { "prominence", required_argument, NULL, OPT_PROMINENCE }, { "campaign", required_argument, NULL, OPT_CAMPAIGN },
+        { "out", required_argument, NULL, OPT_OUT },
         { NULL, 0, NULL, 0 }
     };
-    static const cli_command cmd = { "peaks", peaks_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK, options, peaks_option, 1, 1 };
+    static const cli_command cmd = { "peaks", peaks_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK, options, peaks_option, 0, 1 };
     cli_model_opts o;
-    peaks_args pa = { "sweep", "", 6 };
+    peaks_args pa = { "sweep", "", NULL, NULL, 6 };
     int first, pr = cli_parse(argc, argv, &cmd, &o, &pa, &first);
     if (pr >= 0) return pr;
+    if (pa.campaign) {
+        if (first < argc) return cli_error("peaks: --campaign reads the sweeps its manifest names; no SWEEP.csv as well");
+        if (o.at || o.lock) return cli_error("peaks: with --campaign the manifest gives each test's angles and lock");
+        return run_campaign(&o, &pa);
+    }
+    if (first == argc) return cli_error("peaks: give a SWEEP.csv with --at, or --campaign MANIFEST.csv (see flexid peaks --help)");
+    if (pa.out) return cli_error("peaks: --out goes with --campaign (one sweep prints to stdout)");
+    if (!o.at)
+        return cli_error("peaks: --at TH1,TH2,TH3 is required: where the arm stood during the sweep (angles in degrees)");
     const char *config = pa.config, *family = pa.family;
     double prominence = pa.prominence;
     char err[FIO_ERRLEN];

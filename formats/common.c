@@ -101,3 +101,33 @@ int csvr_angle_columns(const csvr *in, int njoints, int *col)
     }
     return 0;
 }
+
+void fio_resolve(const char *spec_path, const char *p, char *out, size_t len)
+{
+    const char *slash = strrchr(spec_path, '/');
+    if (p[0] == '/' || !slash) { snprintf(out, len, "%s", p); return; }
+    int dir = (int)(slash - spec_path);
+    while (strncmp(p, "../", 3) == 0 && dir > 0) {   /* step the spec's directory up instead */
+        int up = dir - 1;
+        while (up >= 0 && spec_path[up] != '/') up--;
+        const char *last = spec_path + up + 1;
+        if ((int)(spec_path + dir - last) == 2 && strncmp(last, "..", 2) == 0) break;   /* ../.. stays */
+        if ((int)(spec_path + dir - last) == 1 && *last == '.') break;
+        dir = up;
+        p += 3;
+    }
+    if (dir > 0) snprintf(out, len, "%.*s/%s", dir, spec_path, p);
+    else if (dir == 0) snprintf(out, len, "/%s", p);   /* the spec sat in / */
+    else snprintf(out, len, "%s", p);
+}
+
+const char *fio_trim(const char *s, char *buf, size_t len)
+{
+    while (*s == ' ' || *s == '\t') s++;
+    size_t n = strlen(s);
+    while (n && (s[n - 1] == ' ' || s[n - 1] == '\t' || s[n - 1] == '\r')) n--;
+    if (n >= len) n = len - 1;
+    memcpy(buf, s, n);
+    buf[n] = '\0';
+    return buf;
+}

@@ -10,17 +10,6 @@
 #include <string.h>
 #include <math.h>
 
-static const char *trim(const char *s, char *buf, size_t len)
-{
-    while (*s == ' ' || *s == '\t') s++;
-    size_t n = strlen(s);
-    while (n && (s[n - 1] == ' ' || s[n - 1] == '\t' || s[n - 1] == '\r')) n--;
-    if (n >= len) n = len - 1;
-    memcpy(buf, s, n);
-    buf[n] = '\0';
-    return buf;
-}
-
 /* "FILE:LINE: what" for the current row. */
 #define bad(in, msg, ...) fio_at(msg, FIO_ESYNTAX, csvr_path(in), csvr_line(in), __VA_ARGS__)
 
@@ -88,7 +77,7 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
         unsigned locks = 0;
         const char *id = csvr_field(in, col_config);
         if (strlen(id) >= IDENT_IDLEN) { st = bad(in, msg, "config id longer than %d characters", IDENT_IDLEN - 1); goto done; }
-        id = trim(id, buf, sizeof buf);
+        id = fio_trim(id, buf, sizeof buf);
         if (!*id) { st = bad(in, msg, "empty config id"); goto done; }
         for (int j = 0; j < njoints; j++)
             if (fio_parse_double(csvr_field(in, col_theta[j]), &deg[j])) {
@@ -96,7 +85,7 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
                 goto done;
             }
         char fam[8];
-        trim(csvr_field(in, col_family), fam, sizeof fam);
+        fio_trim(csvr_field(in, col_family), fam, sizeof fam);
         if (strcmp(fam, "t") && strcmp(fam, "r") && strcmp(fam, "x") && *fam) {
             st = bad(in, msg, "family \"%.40s\" must be t, r, x (ignore the row) or empty", csvr_field(in, col_family));
             goto done;
@@ -108,14 +97,14 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
         }
         if (col_unit >= 0) {
             char ub[16];
-            if (*trim(csvr_field(in, col_unit), ub, sizeof ub) && ident_unit_parse(ub, &pk.unit)) {
+            if (*fio_trim(csvr_field(in, col_unit), ub, sizeof ub) && ident_unit_parse(ub, &pk.unit)) {
                 st = bad(in, msg, "unit \"%.40s\" must be norm, Hz or rad/s", csvr_field(in, col_unit));
                 goto done;
             }
         }
         if (col_sigma >= 0) {
             char sb[64];
-            if (*trim(csvr_field(in, col_sigma), sb, sizeof sb) && (fio_parse_double(sb, &pk.sigma) || !(pk.sigma > 0))) {
+            if (*fio_trim(csvr_field(in, col_sigma), sb, sizeof sb) && (fio_parse_double(sb, &pk.sigma) || !(pk.sigma > 0))) {
                 st = bad(in, msg, "sigma \"%.40s\" is not a positive finite number", csvr_field(in, col_sigma));
                 goto done;
             }
@@ -126,7 +115,7 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
         }
         if (col_mode >= 0) {
             char mb[32], *end;
-            if (*trim(csvr_field(in, col_mode), mb, sizeof mb)) {
+            if (*fio_trim(csvr_field(in, col_mode), mb, sizeof mb)) {
                 long m = strtol(mb, &end, 10);
                 if (*end || m < 1 || m > FLEX_MAX_COORDS) {
                     st = bad(in, msg, "mode \"%.40s\" must be a model mode number from 1 to %d", mb, FLEX_MAX_COORDS);

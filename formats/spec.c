@@ -10,27 +10,6 @@
 
 enum { MAX_LINE = 1024, MAX_STARTS = 100000 };
 
-/* A path from the spec: absolute, or relative to the spec's own directory; "dir/../" pairs are
- * folded, so messages and reports name datasets/x.csv rather than fits/../datasets/x.csv. */
-static void resolve(const char *spec_path, const char *p, char *out, size_t len)
-{
-    const char *slash = strrchr(spec_path, '/');
-    if (p[0] == '/' || !slash) { snprintf(out, len, "%s", p); return; }
-    int dir = (int)(slash - spec_path);
-    while (strncmp(p, "../", 3) == 0 && dir > 0) {   /* step the spec's directory up instead */
-        int up = dir - 1;
-        while (up >= 0 && spec_path[up] != '/') up--;
-        const char *last = spec_path + up + 1;
-        if ((int)(spec_path + dir - last) == 2 && strncmp(last, "..", 2) == 0) break;   /* ../.. stays */
-        if ((int)(spec_path + dir - last) == 1 && *last == '.') break;
-        dir = up;
-        p += 3;
-    }
-    if (dir > 0) snprintf(out, len, "%.*s/%s", dir, spec_path, p);
-    else if (dir == 0) snprintf(out, len, "/%s", p);   /* the spec sat in / */
-    else snprintf(out, len, "%s", p);
-}
-
 #define bad(msg, path, line, ...) fio_at(msg, FIO_ESYNTAX, path, line, __VA_ARGS__)
 
 /* One statement (words w[nw]) into s. */
@@ -40,8 +19,8 @@ static fio_status statement(fio_spec *s, const char *path, int lineno, char **w,
     int want = strcmp(w[0], "bound") == 0 ? 4 : strcmp(w[0], "set") == 0 ? 3 : 2;
     if (nw != want) return bad(msg, path, lineno, "%s takes %d value%s", w[0], want - 1, want > 2 ? "s" : "");
     if (strlen(w[1]) >= sizeof s->free_list) return bad(msg, path, lineno, "%s: value too long", w[0]);
-    if (strcmp(w[0], "data") == 0) resolve(path, w[1], s->data, sizeof s->data);
-    else if (strcmp(w[0], "arm") == 0) resolve(path, w[1], s->arm, sizeof s->arm);
+    if (strcmp(w[0], "data") == 0) fio_resolve(path, w[1], s->data, sizeof s->data);
+    else if (strcmp(w[0], "arm") == 0) fio_resolve(path, w[1], s->arm, sizeof s->arm);
     else if (strcmp(w[0], "free") == 0) {
         snprintf(s->free_list, sizeof s->free_list, "%s", w[1]);
         s->free_line = lineno;

@@ -33,7 +33,7 @@ static ident_data *replicate_data(const ident_fit *f, int b)
     for (int c = 0; r && c < d->nconfigs; c++) {
         const data_config *dc = &d->configs[c];
         int ci;
-        if (ident_data_add_config(r, dc->id, dc->deg, dc->locks, dc->line, &ci)) goto fail;
+        if (ident_data_copy_config(r, d, c, &ci)) goto fail;
         for (int k = 0; k < dc->npeaks; k++) {
             int pk = dc->peak[k];
             const ident_residual *res = &f->after[pk];

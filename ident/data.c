@@ -50,7 +50,10 @@ ident_data *ident_data_new(int njoints)
 void ident_data_free(ident_data *d)
 {
     if (!d) return;
-    for (int c = 0; c < d->nconfigs; c++) free(d->configs[c].peak);
+    for (int c = 0; c < d->nconfigs; c++) {
+        free(d->configs[c].peak);
+        free(d->configs[c].test);
+    }
     free(d->configs);
     free(d->peaks);
     free(d->hash);
@@ -189,6 +192,43 @@ ident_status ident_data_add_peak(ident_data *d, int config, const ident_peak *p)
     return IDENT_OK;
 }
 
+ident_status ident_data_set_test(ident_data *d, int config, const ident_test *t)
+{
+    if (!d || !t || config < 0 || config >= d->nconfigs) return IDENT_EINVAL;
+    d->errmsg[0] = '\0';
+    data_config *c = &d->configs[config];
+    if (t->input < 1 || t->input > d->njoints)
+        return fail(d, IDENT_EVALUE, "config %s: input tau%d, the arm has %d joints", c->id, t->input, d->njoints);
+    if (!t->output[0] || !memchr(t->output, '\0', sizeof t->output))
+        return fail(d, IDENT_EVALUE, "config %s: output name empty or longer than %d characters", c->id, IDENT_OUTPUT_LEN - 1);
+    if (t->unit != IDENT_UNIT_NORM && t->unit != IDENT_UNIT_HZ && t->unit != IDENT_UNIT_RADS)
+        return fail(d, IDENT_EVALUE, "config %s: unknown frequency unit", c->id);
+    if (!(t->band[0] >= 0) || !isfinite(t->band[1]) || !(t->band[1] == 0 || t->band[1] > t->band[0]))
+        return fail(d, IDENT_EVALUE, "config %s: band %g to %g is not a range of frequencies", c->id, t->band[0], t->band[1]);
+    if (t->nexclude < 0 || t->nexclude > IDENT_MAX_EXCLUDE)
+        return fail(d, IDENT_ELIMIT, "config %s: more than %d excluded ranges", c->id, IDENT_MAX_EXCLUDE);
+    for (int i = 0; i < t->nexclude; i++)
+        if (!(t->exclude[i][0] >= 0) || !isfinite(t->exclude[i][1]) || !(t->exclude[i][1] > t->exclude[i][0]))
+            return fail(d, IDENT_EVALUE, "config %s: excluded range %g-%g is not a range of frequencies", c->id,
+                        t->exclude[i][0], t->exclude[i][1]);
+    if (!c->test && !(c->test = malloc(sizeof *c->test))) return fail(d, IDENT_ENOMEM, "out of memory");
+    *c->test = *t;
+    return IDENT_OK;
+}
+
+const ident_test *ident_data_test(const ident_data *d, int config)
+{
+    return d && config >= 0 && config < d->nconfigs ? d->configs[config].test : NULL;
+}
+
+ident_status ident_data_copy_config(ident_data *dst, const ident_data *src, int c, int *ci)
+{
+    const data_config *dc = &src->configs[c];
+    ident_status st = ident_data_add_config(dst, dc->id, dc->deg, dc->locks, dc->line, ci);
+    if (!st && dc->test) st = ident_data_set_test(dst, *ci, dc->test);
+    return st;
+}
+
 ident_data *ident_data_without(const ident_data *d, int config)
 {
     if (!d) return NULL;
@@ -198,7 +238,7 @@ ident_data *ident_data_without(const ident_data *d, int config)
         if (c == config) continue;
         const data_config *dc = &d->configs[c];
         int ci;
-        if (ident_data_add_config(s, dc->id, dc->deg, dc->locks, dc->line, &ci)) goto fail;
+        if (ident_data_copy_config(s, d, c, &ci)) goto fail;
         for (int k = 0; k < dc->npeaks; k++)
             if (ident_data_add_peak(s, ci, &d->peaks[dc->peak[k]].p)) goto fail;
     }
@@ -241,7 +281,7 @@ ident_data *ident_data_only(const ident_data *d, int c)
     ident_data *s = ident_data_new(d->njoints);
     const data_config *dc = &d->configs[c];
     int ci;
-    if (!s || ident_data_add_config(s, dc->id, dc->deg, dc->locks, dc->line, &ci)) goto fail;
+    if (!s || ident_data_copy_config(s, d, c, &ci)) goto fail;
     for (int k = 0; k < dc->npeaks; k++)
         if (ident_data_add_peak(s, ci, &d->peaks[dc->peak[k]].p)) goto fail;
     return s;

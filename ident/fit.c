@@ -16,6 +16,9 @@ static void free_results(ident_fit *f)
     free(f->start_status);
     free(f->cv_fold);
     free(f->cv_res);
+    free(f->missed);
+    f->missed = NULL;
+    f->nmissed = 0;
     f->start_f = f->start_x = NULL;
     f->start_status = NULL;
     f->cv_fold = NULL;
@@ -45,6 +48,7 @@ ident_fit *ident_fit_new(const flex_arm *arm, const ident_data *d)
     f->o.loss = IDENT_LOSS_L2;
     f->o.loss_scale = 0.05;
     f->o.unpaired = NAN;
+    ident_default_visibility(&f->o);
     return f;
 }
 
@@ -198,6 +202,20 @@ ident_status ident_fit_set_unpaired_cost(ident_fit *f, double cost)
     return IDENT_OK;
 }
 
+ident_status ident_fit_set_visibility(ident_fit *f, double visible_db, double clear_db, double missed_cost)
+{
+    if (!f) return IDENT_EINVAL;
+    f->errmsg[0] = '\0';
+    if (isnan(visible_db) || isnan(clear_db) || (visible_db >= 0 && !(clear_db >= 0 && clear_db <= visible_db)))
+        return fail(f, IDENT_EVALUE, "visibility %g dB and clear level %g dB: want 0 <= clear <= visible", visible_db, clear_db);
+    if (!(missed_cost >= 0 && isfinite(missed_cost)))
+        return fail(f, IDENT_EVALUE, "missed-mode cost %g must be >= 0", missed_cost);
+    f->o.visible_db = visible_db;
+    f->o.clear_db = clear_db;
+    f->o.missed_cost = missed_cost;
+    return IDENT_OK;
+}
+
 ident_status ident_fit_set_progress(ident_fit *f, void (*progress)(void *, int, int, double), void *ctx)
 {
     if (!f) return IDENT_EINVAL;
@@ -238,6 +256,37 @@ ident_status ident_fit_residuals_now(ident_fit *f, const ident_data *d, ident_re
     ident_evaluator_free(&ev);
     flex_arm_free(arm);
     return st;
+}
+
+/* The missed modes at the fit arm's values (their count is in f->sum.after). */
+static ident_status collect_missed(ident_fit *f)
+{
+    int n = f->sum.after.missed;
+    if (n == 0) return IDENT_OK;
+    evaluator ev;
+    flex_arm *arm = flex_arm_copy(f->arm);
+    ident_missed *list = malloc((size_t)n * sizeof *list);
+    ident_status st = arm && list ? ident_evaluator_init(&ev, f->d, &f->o, arm) : IDENT_ENOMEM;
+    if (st) { flex_arm_free(arm); free(list); return fail(f, st, "out of memory"); }
+    ev.missed = list;
+    ev.missed_cap = n;
+    if (ident_evaluate(&ev, NULL, NULL, NULL) < 0) {
+        st = fail(f, IDENT_EMODEL, "%s", ev.err);
+        free(list);
+    } else {
+        f->missed = list;
+        f->nmissed = ev.nmissed;
+    }
+    ident_evaluator_free(&ev);
+    flex_arm_free(arm);
+    return st;
+}
+
+int ident_fit_missed(const ident_fit *f, ident_missed *out, int max)
+{
+    if (!f || !f->have_result) return 0;
+    for (int i = 0; out && i < f->nmissed && i < max; i++) out[i] = f->missed[i];
+    return f->nmissed;
 }
 
 ident_status ident_fit_cost(ident_fit *f, const double *values, double *cost, double *grad)
@@ -294,6 +343,7 @@ ident_status ident_fit_run(ident_fit *f)
     if (flex_arm_set_values(f->arm, nf, o->param, f->value) != FLEX_OK)
         return fail(f, IDENT_EMODEL, "%s", flex_arm_errmsg(f->arm));
     st = ident_fit_residuals_now(f, f->d, f->after, &f->sum.after);
+    if (!st) st = collect_missed(f);
     if (!st) st = ident_statistics(f, f->errmsg);
     if (st) return st;
     ident_basin_statistics(f);
@@ -318,6 +368,7 @@ ident_status ident_fit_evaluate(ident_fit *f)
     f->sum.best_start = -1;
     ident_status st = ident_fit_residuals_now(f, f->d, f->before, &f->sum.before);
     if (!st) st = ident_fit_residuals_now(f, f->d, f->after, &f->sum.after);
+    if (!st) st = collect_missed(f);
     if (!st) st = ident_statistics(f, f->errmsg);
     if (st) return st;
     ident_diagnose(f);

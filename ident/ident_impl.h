@@ -21,6 +21,7 @@ typedef struct {
     int line;
     int npeaks, cap;
     int *peak;                  /* indices into peaks, in the order added */
+    ident_test *test;           /* the test behind its peaks, or NULL */
 } data_config;
 
 typedef struct {
@@ -53,12 +54,17 @@ typedef struct {
     ident_loss loss;
     double loss_scale;
     double unpaired;                    /* NAN: that of a 100% residual */
+    double visible_db, clear_db;        /* levels of a test's modes (visibility.c); visible_db
+                                           < 0: pairing by family only */
+    double missed_cost;                 /* per clearly visible mode no peak took */
     void (*progress)(void *ctx, int done, int total, double best);
     void *progress_ctx;
     int (*cancel)(void *ctx);
     void *cancel_ctx;
 } fit_opts;
 
+/* The default levels of a test's modes: 40 dB visible, 20 dB clear, no cost (visibility.c). */
+void ident_default_visibility(fit_opts *o);
 /* The cost of leaving a peak of weight 1 unpaired under these settings. */
 double ident_unpaired_cost(const fit_opts *o);
 /* The loss's derivative as a weight: d cost / d rel = 2 rel ident_loss_weight (1 for l2). */
@@ -79,6 +85,8 @@ typedef struct {
     double *factor;                     /* per peak: model units -> the peak's unit */
     int omega_free;                     /* free-parameter number of omega, -1 if not free */
     double unpaired;                    /* cost of an unpaired peak of weight 1 */
+    ident_missed *missed;               /* when set, ident_evaluate lists the missed modes */
+    int missed_cap, nmissed;
     nlopt_opt opt;                      /* the running search, for a forced stop */
     double best_f, best_x[IDENT_MAX_FREE];
     int evals, calls, failed, stop;
@@ -93,6 +101,11 @@ typedef struct {
     double freq[FLEX_MAX_COORDS];
     flex_family fam[FLEX_MAX_COORDS];
     int mode_of[IDENT_MAX_PEAKS_PER_CONFIG];     /* per peak of the config, -1 unpaired */
+    /* with a test: each mode's level in its response (dB), whether a peak may pair with it
+     * and whether the test shows it clearly; the clear modes no peak took */
+    double level[FLEX_MAX_COORDS];
+    unsigned char allowed[FLEX_MAX_COORDS], clear[FLEX_MAX_COORDS];
+    int nmissed, missed[FLEX_MAX_COORDS];
     double dl[IDENT_MAX_FREE][FLEX_MAX_COORDS];  /* d lambda_m / d p_j */
 } config_eval;
 
@@ -109,6 +122,9 @@ double ident_residual_slope(const evaluator *ev, const config_eval *ce, int c, i
 /* The objective at the arm's current parameters; with grad (nfree, natural units) its gradient
  * at the current pairing; with res every peak's outcome; with sum the summary. -1 on failure. */
 double ident_evaluate(evaluator *ev, double *grad, ident_residual *res, ident_summary *sum);
+/* The levels and the allowed and clear modes of configuration c's test at the workspace's
+ * evaluation into ce: 1 done, 0 no test (or visibility off), -1 with ev->err. */
+int ident_visible_modes(evaluator *ev, int c, config_eval *ce);
 /* Put free-parameter values (natural units) into the arm as one vector; 0 ok, -1 non-physical. */
 int ident_apply_values(evaluator *ev, const double *values);
 
@@ -163,6 +179,8 @@ struct ident_fit_s {
     double corr[IDENT_MAX_FREE * IDENT_MAX_FREE];
     double sv[IDENT_MAX_FREE], sv_vec[IDENT_MAX_FREE * IDENT_MAX_FREE];
     ident_residual *before, *after;     /* npeaks each */
+    ident_missed *missed;               /* the missed modes at the optimum */
+    int nmissed;
     char *config_flag;                  /* nconfigs */
     /* every start of the last run, and the distinct minima among them */
     int nstarts;
@@ -208,6 +226,9 @@ double ident_chisq_quantile(double p, double dof);   /* x with P(X <= x) = p */
 void ident_jacobi_svd(int m, int n, double *a, double *s, double *v);
 /* The number of peaks of d that take part (not ignored). */
 int ident_data_active_peaks(const ident_data *d);
+/* A copy of configuration c of src (angles, locks, test; no peaks) added to dst; its index into
+ * *ci. */
+ident_status ident_data_copy_config(ident_data *dst, const ident_data *src, int c, int *ci);
 /* A copy of configuration c alone. */
 ident_data *ident_data_only(const ident_data *d, int c);
 /* A fit with parameter j of f fixed at value (natural units) and the others free with f's

@@ -68,8 +68,9 @@ void ident_evaluator_refresh(evaluator *ev)
 int ident_eval_config(evaluator *ev, int c, int sensitivities, config_eval *ce)
 {
     const data_config *cf = &ev->d->configs[c];
+    int shapes = sensitivities || (cf->test && ev->o->visible_db >= 0);   /* a test's levels need the shapes */
     if (flex_ws_set_locks(ev->ws, cf->locks) != FLEX_OK
-        || flex_eval(ev->ws, &ev->theta[FLEX_MAX_JOINTS * c], sensitivities ? FLEX_WANT_SHAPES : 0) != FLEX_OK) {
+        || flex_eval(ev->ws, &ev->theta[FLEX_MAX_JOINTS * c], shapes ? FLEX_WANT_SHAPES : 0) != FLEX_OK) {
         snprintf(ev->err, sizeof ev->err, "config %s: %s", cf->id, flex_ws_errmsg(ev->ws));
         return -1;
     }
@@ -78,8 +79,26 @@ int ident_eval_config(evaluator *ev, int c, int sensitivities, config_eval *ce)
     memcpy(ce->freq, flex_freqs(ev->ws), (size_t)ce->nmodes * sizeof *ce->freq);
     memcpy(ce->fam, flex_families(ev->ws), (size_t)ce->nmodes * sizeof *ce->fam);
     const fit_opts *o = ev->o;
-    ce->cost = ident_pair(ev->d, c, ev->meas, ev->weight, ce->nmodes, ce->freq, ce->fam, o->loss, o->loss_scale,
-                          ev->unpaired, ce->mode_of);
+    int tested = ident_visible_modes(ev, c, ce);
+    if (tested < 0) return -1;
+    ce->cost = ident_pair_allowed(ev->d, c, ev->meas, ev->weight, ce->nmodes, ce->freq, ce->fam, tested ? ce->allowed : NULL,
+                                  o->loss, o->loss_scale, ev->unpaired, ce->mode_of);
+    ce->nmissed = 0;
+    if (tested) {   /* a mode the test shows clearly that no peak took: listed, and costed when asked */
+        unsigned char taken[FLEX_MAX_COORDS] = { 0 };
+        double w2 = 0;
+        int n = 0;
+        for (int i = 0; i < cf->npeaks; i++) {
+            if (ce->mode_of[i] >= 0) taken[ce->mode_of[i]] = 1;
+            if (ev->d->peaks[cf->peak[i]].p.family != 'x') { w2 += ev->weight[cf->peak[i]] * ev->weight[cf->peak[i]]; n++; }
+        }
+        w2 = n ? w2 / n : 1;   /* the cost of an unpaired peak of the test's mean weight */
+        for (int m = 0; m < ce->nmodes; m++)
+            if (ce->clear[m] && !taken[m]) {
+                ce->missed[ce->nmissed++] = m;
+                ce->cost += o->missed_cost * w2;
+            }
+    }
     for (int j = 0; sensitivities && j < o->nfree; j++)
         if (flex_eigen_sensitivity(ev->ws, o->param[j], ce->dl[j]) != FLEX_OK) {
             snprintf(ev->err, sizeof ev->err, "config %s: %s", cf->id, flex_ws_errmsg(ev->ws));
@@ -102,7 +121,7 @@ double ident_evaluate(evaluator *ev, double *grad, ident_residual *res, ident_su
 {
     const ident_data *d = ev->d;
     const fit_opts *o = ev->o;
-    int nfree = grad ? o->nfree : 0, paired = 0, unpaired = 0, ignored = 0;
+    int nfree = grad ? o->nfree : 0, paired = 0, unpaired = 0, ignored = 0, missed = 0;
     double cost = 0, sq = 0;
     config_eval ce;
     ident_evaluator_refresh(ev);
@@ -111,6 +130,13 @@ double ident_evaluate(evaluator *ev, double *grad, ident_residual *res, ident_su
         const data_config *cf = &d->configs[c];
         if (ident_eval_config(ev, c, grad != NULL, &ce)) return -1;
         cost += ce.cost;
+        missed += ce.nmissed;
+        for (int i = 0; ev->missed && i < ce.nmissed && ev->nmissed < ev->missed_cap; i++) {
+            int m = ce.missed[i];
+            ev->missed[ev->nmissed++] = (ident_missed){ c, m + 1, ident_mode_label(ce.nmodes, ce.freq, ce.fam, m), ce.fam[m],
+                                                        ce.freq[m] * ident_unit_factor(cf->test->unit, flex_arm_omega(ev->arm)),
+                                                        ce.level[m] };
+        }
         for (int i = 0; i < cf->npeaks; i++) {
             int pk = cf->peak[i], m = ce.mode_of[i];
             if (res) res[pk] = (ident_residual){ 0, 0, FLEX_FAM_T, 0, 0, NAN, 0 };
@@ -132,6 +158,7 @@ double ident_evaluate(evaluator *ev, double *grad, ident_residual *res, ident_su
         sum->paired = paired;
         sum->unpaired = unpaired;
         sum->ignored = ignored;
+        sum->missed = missed;
         sum->evaluations = ev->evals;
     }
     return cost;
@@ -162,6 +189,7 @@ ident_status ident_residuals(const flex_arm *arm, const ident_data *d, ident_res
     o.loss = IDENT_LOSS_L2;
     o.loss_scale = 0.05;
     o.unpaired = NAN;
+    ident_default_visibility(&o);
     flex_arm *copy = flex_arm_copy(arm);
     evaluator ev;
     ident_status st = copy ? ident_evaluator_init(&ev, d, &o, copy) : IDENT_ENOMEM;

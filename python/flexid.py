@@ -71,7 +71,8 @@ class _Param(ctypes.Structure):
 
 
 class _Summary(ctypes.Structure):
-    _fields_ = [("cost", _D), ("rms", _D), ("paired", _I), ("unpaired", _I), ("ignored", _I), ("evaluations", _I)]
+    _fields_ = [("cost", _D), ("rms", _D), ("paired", _I), ("unpaired", _I), ("ignored", _I), ("evaluations", _I),
+                ("missed", _I)]
 
 
 class _FitSummary(ctypes.Structure):

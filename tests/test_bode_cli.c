@@ -622,7 +622,7 @@ static void test_bad_input(void **state)
     tmp_path(good, sizeof good, "good.csv");
     write_sweep(good, "freq,magnitude,phase_deg", 0, NULL, 40);
     struct run r;
-    RUN(&r, "peaks", good);
+    RUN(&r, "peaks", good, "--at", "0,60,60");
     CHECK_EXIT(&r, 0); /* the base of the bad files is fine */
     run_free(&r);
     /* repeated.csv repeats the frequency of its previous row (line 14, i = 12) */
@@ -642,7 +642,7 @@ static void test_bad_input(void **state)
         snprintf(plot, sizeof plot, "%s/bad-%s.svg", tmp_dir(), s->name);
         for (int cmd = 0; cmd < 2; cmd++) {
             if (cmd == 0)
-                RUN(&r, "peaks", path);
+                RUN(&r, "peaks", path, "--at", "0,60,60");
             else
                 RUN(&r, "bode", "--at", "0,60,60", "--input", "tau1", "--output", "th1",
                     "--measured", path, "--plot", plot);

@@ -99,6 +99,31 @@ typedef struct {
 /* A fit specification (docs/fit-format.md). */
 fio_status fio_read_spec(const char *path, fio_spec *s, char *msg);
 
+/* ---------------------------------------------------------------- campaign manifests */
+
+/* One swept-sine test of a campaign manifest (docs/file-formats.md): where the arm stood, what
+ * was braked, where the torque went in and the sensor sat, and its sweep file. */
+typedef struct {
+    char id[IDENT_IDLEN];           /* the test column: unique, the configuration id of its peaks */
+    char sweep[FIO_PATHLEN];        /* resolved against the manifest's directory */
+    double deg[FLEX_MAX_JOINTS];
+    unsigned locks;
+    int input;                      /* joint of the torque (tauN), 1-based */
+    char output[IDENT_OUTPUT_LEN];  /* an output name (checked against the arm by the caller) */
+    int has_unit;                   /* the unit column gave one: the sweep's unit when its header
+                                       does not say */
+    ident_unit unit;
+    int nexclude;
+    double exclude[IDENT_MAX_EXCLUDE][2];   /* in the sweep's unit */
+    char family;                    /* 't', 'r' or 0 */
+    int line;
+} fio_test;
+
+/* A campaign manifest (test,sweep,theta1_deg..thetaN_deg,lock,input,output[,unit][,exclude]
+ * [,family]) into a new array (*tests, *n entries; the caller frees it with free()). Every field
+ * checked; a test id given twice is refused. */
+fio_status fio_read_campaign(const char *path, int njoints, fio_test **tests, int *n, char *msg);
+
 #ifdef __cplusplus
 }
 #endif

@@ -110,6 +110,29 @@ const ident_peak *ident_data_peak(const ident_data *d, int k);   /* NULL out of 
 int ident_data_peak_config(const ident_data *d, int k);
 int ident_data_find_config(const ident_data *d, const char *id);
 
+/* ---------------------------------------------------------------- what a test can show */
+
+enum { IDENT_MAX_EXCLUDE = 16, IDENT_OUTPUT_LEN = 64 };
+
+/* The swept-sine test behind a configuration's peaks: where the torque went in, where the
+ * sensor sat, the band swept and the ranges to ignore. With it a peak pairs only with a mode
+ * the test can show, and the modes it should have shown but no peak matched are listed
+ * (ident_fit_set_visibility). */
+typedef struct {
+    int input;                              /* driven joint, 1-based */
+    char output[IDENT_OUTPUT_LEN];          /* an output name of ident_output_row */
+    ident_unit unit;                        /* of band and exclude */
+    double band[2];                         /* lowest and highest swept frequency; band[1] = 0:
+                                               unbounded */
+    int nexclude;
+    double exclude[IDENT_MAX_EXCLUDE][2];   /* ranges ignored (e.g. a test stand's resonance) */
+} ident_test;
+
+/* Attach (a copy of) test t to configuration `config`; IDENT_EVALUE for an input beyond the
+ * joints, an empty output, a band or range that is not one. */
+ident_status ident_data_set_test(ident_data *d, int config, const ident_test *t);
+const ident_test *ident_data_test(const ident_data *d, int config);   /* NULL: none */
+
 /* ---------------------------------------------------------------- pairing */
 
 /* Pair the peaks of configuration c with distinct flexible, stable model modes of a compatible
@@ -131,6 +154,11 @@ ident_status ident_loss_parse(const char *s, ident_loss *loss);
 double ident_pair(const ident_data *d, int c, const double *meas, const double *weight, int nmodes,
                   const double *freq, const flex_family *family, ident_loss loss, double scale,
                   double unpaired, int *mode_of);
+/* The same with allowed[nmodes] (NULL: every mode): a peak pairs only with a mode whose entry
+ * is nonzero (the modes its test can show). */
+double ident_pair_allowed(const ident_data *d, int c, const double *meas, const double *weight, int nmodes,
+                          const double *freq, const flex_family *family, const unsigned char *allowed,
+                          ident_loss loss, double scale, double unpaired, int *mode_of);
 
 /* ---------------------------------------------------------------- residuals */
 
@@ -158,6 +186,7 @@ typedef struct {
     double rms;          /* RMS relative residual over the paired peaks (NAN if none) */
     int paired, unpaired, ignored;
     int evaluations;     /* model evaluations (configurations x points) */
+    int missed;          /* modes that a test shows clearly and no peak took */
 } ident_summary;
 
 /* Residuals of every peak (res[npeaks], may be NULL) with the arm's current parameters, default
@@ -207,6 +236,14 @@ ident_status ident_fit_set_loss(ident_fit *f, ident_loss loss, double scale);   
 /* Cost of an unpaired peak, in squared weighted relative residual [NAN: that of a 100%
  * residual under the loss]. */
 ident_status ident_fit_set_unpaired_cost(ident_fit *f, double cost);
+/* Pairing that knows each test (configurations with an ident_test): a peak pairs only with a
+ * flexible mode inside the test's band and outside its excluded ranges whose level in the
+ * test's response (ident_test_levels) is at least -visible_db dB [40]; a mode at -clear_db dB
+ * [20] or above that no peak took is missed (ident_fit_missed) and costs missed_cost [0] times
+ * the test's mean squared peak weight, as an unpaired peak of that weight would. visible_db < 0
+ * turns it off (pairing by family only). IDENT_EVALUE for clear_db > visible_db or a negative
+ * cost. */
+ident_status ident_fit_set_visibility(ident_fit *f, double visible_db, double clear_db, double missed_cost);
 /* Called after each finished start (under a lock, from any worker thread). */
 ident_status ident_fit_set_progress(ident_fit *f, void (*progress)(void *ctx, int done, int total, double best),
                                     void *ctx);
@@ -431,6 +468,32 @@ ident_status ident_design(const flex_arm *arm, int nfree, const int *index, int 
 ident_status ident_design_predict(const flex_arm *arm, int nfree, const int *index, int n, const double *deg,
                                   const unsigned *locks, char family, double noise_rel, double *rel_se,
                                   double *corr, double *log10_det, char *msg);
+
+/* ---------------------------------------------------------------- what a test shows */
+
+/* The level of every mode of the workspace's last evaluation (made with FLEX_WANT_SHAPES) in
+ * test t's response: |(c phi)(phi_in)| / lambda for a displacement output (without the 1 /
+ * lambda for an acceleration), c the output row, phi the mass-normalized shape, in dB
+ * relative to the strongest flexible mode inside the band (the strongest anywhere if none is);
+ * -400 dB for rigid, unstable and unreachable modes. band[m]: 1 for a flexible mode inside
+ * the band and outside the excluded ranges. factor converts model frequencies into t->unit
+ * (ident_unit_factor). level_db and band have flex_nmodes entries. */
+ident_status ident_test_levels(const flex_ws *ws, const ident_test *t, double factor, double *level_db,
+                               unsigned char *band, char *msg);
+
+/* A mode a test should have shown (level at least -clear_db) that no peak matched. */
+typedef struct {
+    int config;          /* configuration (the test) */
+    int mode;            /* 1-based model mode */
+    int label;           /* engineers' number within its family (T<label>, R<label>) */
+    flex_family family;
+    double freq;         /* in the test's unit */
+    double level_db;     /* relative to the test's strongest mode */
+} ident_missed;
+
+/* The missed modes at the optimum (after a run or ident_fit_evaluate), by configuration then
+ * frequency: their number, and the first max into out (may be NULL). */
+int ident_fit_missed(const ident_fit *f, ident_missed *out, int max);
 
 /* ---------------------------------------------------------------- measured sweeps and peaks */
 

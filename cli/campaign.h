@@ -1,0 +1,32 @@
+/* campaign.h: a measurement campaign (a manifest of swept-sine tests, docs/file-formats.md)
+ * turned into measured peaks: each sweep read, its peaks found inside its band and outside its
+ * excluded ranges, one configuration per test with the test attached (ident_test), so that the
+ * fit pairs each peak only with a mode its test can show. */
+#ifndef CLI_CAMPAIGN_H
+#define CLI_CAMPAIGN_H
+
+#include "cli.h"
+
+/* What the peak finder said of each peak beyond its frequency (indexed by data peak). */
+typedef struct {
+    double zeta;         /* damping estimate, NAN if none */
+    double prominence;   /* dB */
+    double quality;      /* in [0, 1], NAN if the estimator gives none */
+} campaign_peak;
+
+typedef struct {
+    char manifest[FIO_PATHLEN];
+    int ntests;
+    fio_test *tests;          /* as the manifest gives them; test i is configuration i */
+    ident_sweep **sweeps;     /* ntests, each in its own unit */
+    campaign_peak *peaks;     /* per data peak */
+    ident_data *data;
+} campaign;
+
+/* Reads the manifest and every sweep, finds the peaks (prominence in dB) and builds the data;
+ * checks each test's output name against the arm. EXIT_OK, or EXIT_USAGE after a message
+ * naming the file and line. */
+int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, double prominence);
+void campaign_free(campaign *c);   /* NULL-safe, also after a failed load */
+
+#endif
