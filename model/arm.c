@@ -73,11 +73,15 @@ static const stmt_spec stmts[] = {
         { "z", RF_Z, C_ANY, 0, "offset" }, END_KEYS } },
     { "rotate", EL_ROTATE, 0, 1, {
         { "angle", TF_ANGLE, C_ANY, NAN, "rotation angle" }, END_KEYS } },
+    /* each stiffness in one of two forms (kby or eiy, kbz or eiz, kt or gj), checked apart */
     { "flex", EL_FLEX, 1, 0, {
         { "length", FF_LENGTH, C_POS, NAN, "link length" },
         { "kby", FF_KBY, C_NONNEG, 0, "bending stiffness" },
         { "kbz", FF_KBZ, C_NONNEG, 0, "bending stiffness" },
-        { "kt", FF_KT, C_NONNEG, 0, "torsional stiffness" }, END_KEYS } },
+        { "kt", FF_KT, C_NONNEG, 0, "torsional stiffness" },
+        { "eiy", FF_EIY, C_NONNEG, 0, "bending rigidity" },
+        { "eiz", FF_EIZ, C_NONNEG, 0, "bending rigidity" },
+        { "gj", FF_GJ, C_NONNEG, 0, "torsional rigidity" }, END_KEYS } },
     { "body", EL_BODY, 1, 0, {
         { "mass", BF_MASS, C_NONNEG, 0, "mass" }, { "ixx", BF_IXX, C_NONNEG, 0, "inertia" },
         { "iyy", BF_IYY, C_NONNEG, 0, "inertia" }, { "izz", BF_IZZ, C_NONNEG, 0, "inertia" },
@@ -130,6 +134,17 @@ static int check_value(constraint c, double v)
     return 1;
 }
 
+double flex_link_stiffness(const double *pv, const flex_elem *e, double k[3])
+{
+    double len = flex_value_of(pv, e->field[FF_LENGTH]);
+    /* E I / L^3 and G J / L: the tip stiffness of the cantilever blocks (docs/model.md) */
+    k[0] = e->physical & 1 ? flex_value_of(pv, e->field[FF_EIY]) / (len * len * len) : flex_value_of(pv, e->field[FF_KBY]);
+    k[1] = e->physical & 2 ? flex_value_of(pv, e->field[FF_EIZ]) / (len * len * len) : flex_value_of(pv, e->field[FF_KBZ]);
+    k[2] = e->physical & 4 ? flex_value_of(pv, e->field[FF_GJ]) / len : flex_value_of(pv, e->field[FF_KT]);
+    return len;
+}
+
+
 /* An inertia tensor must be positive semi-definite (all principal minors >= 0). */
 static int inertia_psd(const double *pv, const flex_elem *e)
 {
@@ -158,6 +173,15 @@ static flex_status check_elem(const flex_arm *arm, const double *pv, const flex_
                              k->check == C_POS ? "> 0 and <= 1e50" : k->check == C_NONNEG ? ">= 0 and <= 1e50"
                                                                            : "finite, at most 1e50 in magnitude");
         }
+    }
+    if (e->kind == EL_FLEX) {   /* E I / L^3 from a rigidity and a short link can be too large */
+        double kk[3];
+        flex_link_stiffness(pv, e, kk);
+        for (int i = 0; i < 3; i++)
+            if (!(kk[i] <= FLEX_VALUE_MAX))
+                return flex_fail(msg, FLEX_EVALUE, "%s:%d: %s stiffness %g (from %s and the length) is above 1e50",
+                                 arm->source, e->line, i == 2 ? "torsional" : "bending", kk[i],
+                                 i == 0 ? "eiy" : i == 1 ? "eiz" : "gj");
     }
     if (e->kind == EL_BODY && !inertia_psd(pv, e))
         return flex_fail(msg, FLEX_EVALUE, "%s:%d: inertia tensor is not positive semi-definite",
@@ -378,7 +402,7 @@ static flex_status parse_element(flex_arm *arm, const stmt_spec *s, char **words
                 return fail(arm, FLEX_ESYNTAX, "%s: bad name \"%s\"", where, name);
         first = 2;
     }
-    int seen[FLEX_MAX_FIELDS + 1] = { 0 };
+    int seen[FLEX_MAX_FIELDS] = { 0 };
     int axis_seen = 0;
     for (int i = first; i < nw; i++) {
         char *eq = strchr(words[i], '=');
@@ -395,31 +419,43 @@ static flex_status parse_element(flex_arm *arm, const stmt_spec *s, char **words
         }
         int k = 0;
         while (s->keys[k].key && strcmp(s->keys[k].key, key) != 0) k++;
-        if (s->kind == EL_FLEX && strcmp(key, "kb") == 0) {
-            if (seen[FLEX_MAX_FIELDS]++ || seen[FF_KBY] || seen[FF_KBZ])
+        if (s->kind == EL_FLEX && (strcmp(key, "kb") == 0 || strcmp(key, "ei") == 0)) {
+            int y = key[0] == 'k' ? FF_KBY : FF_EIY, z = key[0] == 'k' ? FF_KBZ : FF_EIZ;   /* both planes */
+            if (seen[y]++ || seen[z]++)
                 return fail(arm, FLEX_ESYNTAX, "%s: bending stiffness given twice", where);
-            flex_status st = parse_value(arm, val, &e->field[FF_KBY], where);
+            flex_status st = parse_value(arm, val, &e->field[y], where);
             if (st) return st;
-            e->field[FF_KBZ] = e->field[FF_KBY];
+            e->field[z] = e->field[y];
             continue;
         }
         if (!s->keys[k].key)
             return fail(arm, FLEX_ESYNTAX, "%s: unknown key \"%s\" for %s", where, key, s->word);
         int slot = s->keys[k].slot;
-        if (seen[slot]++ || (s->kind == EL_FLEX && (slot == FF_KBY || slot == FF_KBZ)
-                             && seen[FLEX_MAX_FIELDS]))
-            return fail(arm, FLEX_ESYNTAX, "%s: %s given twice", where, key);
+        if (seen[slot]++) return fail(arm, FLEX_ESYNTAX, "%s: %s given twice", where, key);
         flex_status st = parse_value(arm, val, &e->field[slot], where);
         if (st) return st;
         if (s->kind == EL_JOINT && slot == JF_GEAR) e->geared = 1;
     }
     if (s->has_axis && !axis_seen)
         return fail(arm, FLEX_ESYNTAX, "%s: %s needs axis=x|y|z", where, s->word);
+    if (s->kind == EL_FLEX) {
+        /* every stiffness given, in exactly one form: an omitted one is no silent free link */
+        static const int stiff[3] = { FF_KBY, FF_KBZ, FF_KT }, rigid[3] = { FF_EIY, FF_EIZ, FF_GJ };
+        static const char *const what[3] = { "bending along y: kby= (E I / L^3) or eiy= (E I)",
+                                              "bending along z: kbz= (E I / L^3) or eiz= (E I)",
+                                              "torsion: kt= (G J / L) or gj= (G J)" };
+        for (int i = 0; i < 3; i++) {
+            if (seen[stiff[i]] && seen[rigid[i]])
+                return fail(arm, FLEX_ESYNTAX, "%s: the stiffness of %s, not both", where, what[i]);
+            if (!seen[stiff[i]] && !seen[rigid[i]])
+                return fail(arm, FLEX_ESYNTAX, "%s: flex needs the stiffness of %s (kb= or ei= set both "
+                            "bending planes; 0 makes the link free in that direction)", where, what[i]);
+            if (seen[rigid[i]]) e->physical |= 1 << i;   /* the unused form takes 0 below */
+        }
+    }
     for (int k = 0; s->keys[k].key; k++) {
         int slot = s->keys[k].slot;
-        if (seen[slot] || (s->kind == EL_FLEX && (slot == FF_KBY || slot == FF_KBZ)
-                           && seen[FLEX_MAX_FIELDS]))
-            continue;
+        if (seen[slot]) continue;
         if (isnan(s->keys[k].fallback))
             return fail(arm, FLEX_ESYNTAX, "%s: %s needs %s=", where, s->word, s->keys[k].key);
         e->field[slot] = (flex_value){ -1, s->keys[k].fallback };
@@ -437,8 +473,11 @@ static flex_status parse_element(flex_arm *arm, const stmt_spec *s, char **words
         e->coord = arm->ncoords;
         snprintf(arm->joint_name[arm->njoints], FLEX_NAMELEN, "%s", name);
         arm->joint_elem[arm->njoints++] = arm->nelems;
-        st = add_coord(arm, CO_JOINT, e->axis, name, where);
         snprintf(cname, sizeof cname, "%s_rotor", name);
+        if (e->geared && name_taken(arm, cname))
+            return fail(arm, FLEX_ESYNTAX, "%s: the rotor coordinate \"%s\" of joint %s: that name is taken", where,
+                        cname, name);
+        st = add_coord(arm, CO_JOINT, e->axis, name, where);
         if (!st && e->geared) st = add_coord(arm, CO_ROTOR, e->axis, cname, where);
         break;
     case EL_FLEX: {
@@ -502,6 +541,7 @@ static flex_status parse_line(flex_arm *arm, char *text, const char *source, int
         if (arm->nparams >= FLEX_MAX_PARAMS)
             return fail(arm, FLEX_ELIMIT, "%s: more than %d parameters", where, FLEX_MAX_PARAMS);
         snprintf(arm->param_name[arm->nparams], FLEX_NAMELEN, "%s", words[1]);
+        arm->param_line[arm->nparams] = line;
         arm->param_value[arm->nparams++] = v;
         return FLEX_OK;
     }
@@ -516,6 +556,24 @@ static flex_status parse_line(flex_arm *arm, char *text, const char *source, int
         if (strcmp(words[0], stmts[i].word) == 0)
             return parse_element(arm, &stmts[i], words, nw, where, line);
     return fail(arm, FLEX_ESYNTAX, "%s: unknown statement \"%.40s\"", where, words[0]);
+}
+
+/* A declared parameter that nothing uses is a mistake that would pass silently: `param g 0.3`
+ * without `gravity g` leaves gravity off, a stiffness parameter a field forgot to name changes
+ * nothing when set or fitted. */
+static flex_status check_params_used(flex_arm *arm)
+{
+    for (int p = 0; p < arm->nparams; p++) {
+        int used = arm->omega.param == p || arm->gravity.param == p;
+        for (int i = 0; i < arm->nelems && !used; i++)   /* the slots of each element's kind only */
+            for (const key_spec *k = spec_of(arm->elem[i].kind)->keys; k->key && !used; k++)
+                used = arm->elem[i].field[k->slot].param == p;
+        if (!used)
+            return fail(arm, FLEX_ESYNTAX, "%s:%d: parameter \"%s\" is declared but no statement uses it (a parameter "
+                        "acts only through a field that names it; gravity needs `gravity %s`)", arm->source,
+                        arm->param_line[p], arm->param_name[p], arm->param_name[p]);
+    }
+    return FLEX_OK;
 }
 
 flex_status flex_arm_read(flex_arm *arm, const char *text, size_t len, const char *source)
@@ -547,6 +605,7 @@ flex_status flex_arm_read(flex_arm *arm, const char *text, size_t len, const cha
     if (!st && arm->njoints == 0) st = fail(arm, FLEX_ESYNTAX, "%s: the arm has no joint", source);
     if (!st && arm->nbodies == 0) st = fail(arm, FLEX_ESYNTAX, "%s: the arm has no body", source);
     if (!st) st = flex_arm_check(arm, arm->param_value, arm->errmsg);
+    if (!st) st = check_params_used(arm);
     for (int b = 0; !st && b < arm->nbodies; b++) {   /* the coordinates that move body b */
         int nc = 0;
         while (nc < arm->ncoords && arm->coord[nc].elem < arm->body_elem[b]) nc++;

@@ -100,8 +100,7 @@ void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk)
     for (int ei = 0; ei < arm->nelems; ei++) {
         const flex_elem *e = &arm->elem[ei];
         if (e->kind == EL_FLEX) {
-            double len = flex_value_of(pv, e->field[FF_LENGTH]);
-            double kby = flex_value_of(pv, e->field[FF_KBY]), kbz = flex_value_of(pv, e->field[FF_KBZ]);
+            double ks[3], len = flex_link_stiffness(pv, e, ks), kby = ks[0], kbz = ks[1];
             int vy = e->coord, vz = vy + 1, px = vy + 2, py = vy + 3, pz = vy + 4;
             kk[vy + n * vy] += 12 * kby;
             kk[pz + n * pz] += 4 * len * len * kby;
@@ -111,7 +110,7 @@ void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk)
             kk[py + n * py] += 4 * len * len * kbz;
             kk[vz + n * py] += 6 * len * kbz;       /* phy = -dvz/dx */
             kk[py + n * vz] += 6 * len * kbz;
-            kk[px + n * px] += flex_value_of(pv, e->field[FF_KT]);
+            kk[px + n * px] += ks[2];
         } else if (e->kind == EL_JOINT && e->geared) {
             double kg = flex_value_of(pv, e->field[JF_GEAR]);
             int l = e->coord, r = l + 1;

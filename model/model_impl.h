@@ -26,7 +26,7 @@ typedef enum { EL_JOINT, EL_RIGID, EL_ROTATE, EL_FLEX, EL_BODY } flex_elem_kind;
 enum { JF_OFFSET, JF_INERTIA, JF_GEAR };                            /* joint (offset in deg) */
 enum { RF_X, RF_Y, RF_Z };                                          /* rigid */
 enum { TF_ANGLE };                                                  /* rotate (deg) */
-enum { FF_LENGTH, FF_KBY, FF_KBZ, FF_KT };                          /* flex */
+enum { FF_LENGTH, FF_KBY, FF_KBZ, FF_KT, FF_EIY, FF_EIZ, FF_GJ };   /* flex */
 enum { BF_MASS, BF_IXX, BF_IYY, BF_IZZ, BF_IXY, BF_IXZ, BF_IYZ };  /* body */
 
 typedef struct {
@@ -34,6 +34,8 @@ typedef struct {
     int line;                       /* line of the description, for messages */
     int axis;                       /* 0,1,2 = x,y,z: joint and rotate */
     int geared;                     /* joint: has a compliant gear (rotor coordinate) */
+    int physical;                   /* flex: bit 0, 1, 2 set when eiy, eiz, gj give the stiffness
+                                       of the y bending, z bending, torsion (else kby, kbz, kt) */
     int coord;                      /* first coordinate: joint link side; flex vy (5 follow) */
     int index;                      /* joint number (0-based) or body number */
     flex_value field[FLEX_MAX_FIELDS];
@@ -58,6 +60,7 @@ struct flex_arm_s {
     int nparams;
     char param_name[FLEX_MAX_PARAMS][FLEX_NAMELEN];
     double param_value[FLEX_MAX_PARAMS];
+    int param_line[FLEX_MAX_PARAMS];    /* line of each declaration */
     int nelems, ncoords, njoints, nbodies;
     flex_elem elem[FLEX_MAX_ELEMS];
     flex_coord coord[FLEX_MAX_COORDS];
@@ -86,6 +89,10 @@ flex_status flex_arm_check(const flex_arm *arm, const double *pv, char *msg);
 
 /* Rotation by angle (rad) about frame axis `axis`, column-major 3x3. */
 void flex_axis_rotation(int axis, double angle, double r[9]);
+
+/* The stiffnesses of flexible link e with parameter values pv: k[0] for deflection along y
+ * (kby, or eiy / L^3), k[1] along z, k[2] torsion (kt, or gj / L); returns the length L. */
+double flex_link_stiffness(const double *pv, const flex_elem *e, double k[3]);
 
 /* ---------------------------------------------------------------- the chain (chain.c) */
 

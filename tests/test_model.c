@@ -1694,6 +1694,19 @@ static const bad_text bad_texts[] = {
     {HEAD "param a 2\n" TAIL_OK, 4, FLEX_ESYNTAX, FLEX_EVALUE},
     {HEAD "joint t axis=z\nrotate axis=y\nbody b mass=1\n", 5, FLEX_ESYNTAX, FLEX_ESYNTAX},
     {HEAD "joint t axis=z inertia=1\nbody b mass=1 iyy=-0.5\n", 5, FLEX_EVALUE, FLEX_EVALUE},
+    /* a link's stiffness in neither or in both forms; the traps of an omitted stiffness, an
+     * unused parameter and a rotor name that is taken */
+    {HEAD "joint t axis=z inertia=1\nflex f length=1 kb=1\nbody b mass=1\n", 5, FLEX_ESYNTAX, FLEX_ESYNTAX},
+    {HEAD "joint t axis=z inertia=1\nflex f length=1 kby=1 kt=1\nbody b mass=1\n", 5, FLEX_ESYNTAX, FLEX_ESYNTAX},
+    {HEAD "joint t axis=z inertia=1\nflex f length=1 kb=1 eiy=2 kt=1\nbody b mass=1\n", 5, FLEX_ESYNTAX,
+     FLEX_ESYNTAX},
+    {HEAD "joint t axis=z inertia=1\nflex f length=1 ei=1 gj=1 kt=1\nbody b mass=1\n", 5, FLEX_ESYNTAX,
+     FLEX_ESYNTAX},
+    {HEAD "joint t axis=z inertia=1\nflex f length=1e-30 ei=1 gj=1\nbody b mass=1\n", 5, FLEX_EVALUE,
+     FLEX_EVALUE},
+    {HEAD TAIL_OK, 3, FLEX_ESYNTAX, FLEX_ESYNTAX},
+    {HEAD "joint j_rotor axis=z inertia=a\njoint j axis=y gear=5\nbody b mass=1\n", 5, FLEX_ESYNTAX,
+     FLEX_ESYNTAX},
 };
 
 static void check_bad_text(const char *text, int line, flex_status st1, flex_status st2)
@@ -1761,6 +1774,41 @@ static void test_bad_descriptions(void **state)
     flex_status st = flex_arm_read(arm, longer, strlen(TAIL_OK), "cut.arm");
     CHECK_STATUS(FLEX_OK, st, flex_arm_errmsg(arm));
     flex_arm_free(arm);
+}
+
+/* A link's stiffness as a tip stiffness (kb = E I / L^3, kt = G J / L) or physically (ei, gj,
+ * rescaled by the length): the same arm at every length. */
+static void test_link_stiffness_forms(void **state)
+{
+    (void)state;
+    static const char physical[] =
+        "param L 1\nparam EI 1\nparam GJ 1\n"
+        "joint th1 axis=z inertia=0.2\nflex a length=L ei=EI gj=GJ\nbody tip mass=0.7 ixx=0.01 iyy=0.02 izz=0.03\n";
+    static const char tip_form[] =
+        "param L 1\nparam kb 1\nparam kt 1\n"
+        "joint th1 axis=z inertia=0.2\nflex a length=L kb=kb kt=kt\nbody tip mass=0.7 ixx=0.01 iyy=0.02 izz=0.03\n";
+    static const struct { double L, ei, gj; } cases[] = {{1, 1, 1}, {2.5, 3, 0.4}, {0.3, 0.02, 0.7}};
+    flex_arm *a = ARM_FROM_TEXT(physical), *b = ARM_FROM_TEXT(tip_form);
+    flex_ws *wa = WS_NEW(a), *wb = WS_NEW(b);
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        double L = cases[c].L, th = 0.3;
+        set_ctx("L=%g ei=%g gj=%g", L, cases[c].ei, cases[c].gj);
+        SET_PARAM(a, "L", L);
+        SET_PARAM(a, "EI", cases[c].ei);
+        SET_PARAM(a, "GJ", cases[c].gj);
+        SET_PARAM(b, "L", L);
+        SET_PARAM(b, "kb", cases[c].ei / (L * L * L));
+        SET_PARAM(b, "kt", cases[c].gj / L);
+        EVAL(wa, &th, 0);
+        EVAL(wb, &th, 0);
+        mode_list ref;
+        take_modes(wb, &ref);
+        CHECK_SAME_MODES(wa, &ref, 1e-13);
+    }
+    flex_ws_free(wa);
+    flex_ws_free(wb);
+    flex_arm_free(a);
+    flex_arm_free(b);
 }
 
 static void test_bad_indices_and_locks(void **state)
@@ -1914,6 +1962,7 @@ int main(void)
         cmocka_unit_test(test_static_compliance),
         cmocka_unit_test(test_bad_params),
         cmocka_unit_test(test_bad_descriptions),
+        cmocka_unit_test(test_link_stiffness_forms),
         cmocka_unit_test(test_bad_indices_and_locks),
         cmocka_unit_test(test_eigen_sensitivity_fd),
         cmocka_unit_test(test_assignment),
