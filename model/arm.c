@@ -44,7 +44,8 @@ const char *flex_strerror(flex_status st)
 
 /* ---------------------------------------------------------------- statements */
 
-typedef enum { C_ANY, C_NONNEG, C_POS } constraint;
+/* C_POS_INF: > 0, or +inf (a gear: rigid until a finite value is set). */
+typedef enum { C_ANY, C_NONNEG, C_POS, C_POS_INF } constraint;
 
 typedef struct {
     const char *key;
@@ -67,7 +68,7 @@ static const stmt_spec stmts[] = {
     { "joint", EL_JOINT, 1, 1, {
         { "offset", JF_OFFSET, C_ANY, 0, "joint offset" },
         { "inertia", JF_INERTIA, C_NONNEG, 0, "rotor inertia" },
-        { "gear", JF_GEAR, C_POS, 0, "gear stiffness" }, END_KEYS } },
+        { "gear", JF_GEAR, C_POS_INF, 0, "gear stiffness" }, END_KEYS } },
     { "rigid", EL_RIGID, 0, 0, {
         { "x", RF_X, C_ANY, 0, "offset" }, { "y", RF_Y, C_ANY, 0, "offset" },
         { "z", RF_Z, C_ANY, 0, "offset" }, END_KEYS } },
@@ -128,11 +129,24 @@ const char *flex_arm_source(const flex_arm *arm) { return arm ? arm->source : ""
 
 static int check_value(constraint c, double v)
 {
+    if (c == C_POS_INF && v == INFINITY) return 1;
     if (!isfinite(v) || fabs(v) > FLEX_VALUE_MAX) return 0;
     if (c == C_NONNEG) return v >= 0;
-    if (c == C_POS) return v > 0;
+    if (c == C_POS || c == C_POS_INF) return v > 0;
     return 1;
 }
+
+static const char *constraint_text(constraint c)
+{
+    switch (c) {
+    case C_POS: return "> 0 and <= 1e50";
+    case C_NONNEG: return ">= 0 and <= 1e50";
+    case C_POS_INF: return "> 0 and <= 1e50, or inf (rigid)";
+    case C_ANY: break;
+    }
+    return "finite, at most 1e50 in magnitude";
+}
+
 
 double flex_link_stiffness(const double *pv, const flex_elem *e, double k[3])
 {
@@ -169,9 +183,7 @@ static flex_status check_elem(const flex_arm *arm, const double *pv, const flex_
             char via[FLEX_NAMELEN + 16] = "";
             if (fv->param >= 0) snprintf(via, sizeof via, " (parameter %s)", arm->param_name[fv->param]);
             return flex_fail(msg, FLEX_EVALUE, "%s:%d: %s %s=%g%s must be %s", arm->source, e->line,
-                             k->what, k->key, v, via,
-                             k->check == C_POS ? "> 0 and <= 1e50" : k->check == C_NONNEG ? ">= 0 and <= 1e50"
-                                                                           : "finite, at most 1e50 in magnitude");
+                             k->what, k->key, v, via, constraint_text(k->check));
         }
     }
     if (e->kind == EL_FLEX) {   /* E I / L^3 from a rigidity and a short link can be too large */
@@ -238,8 +250,8 @@ flex_status flex_arm_set_values(flex_arm *arm, int n, const int *index, const do
     for (int k = 0; k < n; k++) {
         int i = index[k];
         if (i < 0 || i >= arm->nparams) return fail(arm, FLEX_EINVAL, "parameter index %d out of range", i);
-        if (!isfinite(value[k]))
-            return fail(arm, FLEX_EVALUE, "%s=%g: not a finite number", arm->param_name[i], value[k]);
+        if (isnan(value[k]) || value[k] == -INFINITY)   /* +inf: a rigid gear, checked below */
+            return fail(arm, FLEX_EVALUE, "%s=%g: not a number or +inf", arm->param_name[i], value[k]);
         pv[i] = value[k];
     }
     /* checked as a whole: values that only together make a physical arm are accepted */
@@ -321,8 +333,7 @@ int flex_arm_body_index(const flex_arm *arm, const char *name)
 int flex_arm_joint_input(const flex_arm *arm, int joint)
 {
     if (!arm || joint < 1 || joint > arm->njoints) return -1;
-    const flex_elem *e = &arm->elem[arm->joint_elem[joint - 1]];
-    return e->coord + (e->geared ? 1 : 0);
+    return flex_input_coord(arm, arm->param_value, joint - 1);
 }
 
 /* ---------------------------------------------------------------- reading */
@@ -337,12 +348,13 @@ static int is_identifier(const char *s)
     return 1;
 }
 
+/* A finite number or +inf ("inf": a rigid gear; the checks refuse it everywhere else). */
 static int parse_number(const char *s, double *v)
 {
     char *end;
     errno = 0;
     *v = strtod(s, &end);
-    return end != s && *end == '\0' && errno == 0 && isfinite(*v);
+    return end != s && *end == '\0' && errno == 0 && (isfinite(*v) || *v == INFINITY);
 }
 
 /* A field value: a number, or a parameter declared earlier. */
@@ -478,6 +490,7 @@ static flex_status parse_element(flex_arm *arm, const stmt_spec *s, char **words
             return fail(arm, FLEX_ESYNTAX, "%s: the rotor coordinate \"%s\" of joint %s: that name is taken", where,
                         cname, name);
         st = add_coord(arm, CO_JOINT, e->axis, name, where);
+        e->rotor = e->geared ? arm->ncoords : -1;
         if (!st && e->geared) st = add_coord(arm, CO_ROTOR, e->axis, cname, where);
         break;
     case EL_FLEX: {
@@ -536,7 +549,7 @@ static flex_status parse_line(flex_arm *arm, char *text, const char *source, int
         if (flex_arm_param_index(arm, words[1]) >= 0)
             return fail(arm, FLEX_ESYNTAX, "%s: parameter \"%s\" declared twice", where, words[1]);
         if (!parse_number(words[2], &v))
-            return fail(arm, FLEX_ESYNTAX, "%s: parameter value \"%s\" is not a finite number",
+            return fail(arm, FLEX_ESYNTAX, "%s: parameter value \"%s\" is not a finite number or inf",
                         where, words[2]);
         if (arm->nparams >= FLEX_MAX_PARAMS)
             return fail(arm, FLEX_ELIMIT, "%s: more than %d parameters", where, FLEX_MAX_PARAMS);
@@ -556,6 +569,35 @@ static flex_status parse_line(flex_arm *arm, char *text, const char *source, int
         if (strcmp(words[0], stmts[i].word) == 0)
             return parse_element(arm, &stmts[i], words, nw, where, line);
     return fail(arm, FLEX_ESYNTAX, "%s: unknown statement \"%.40s\"", where, words[0]);
+}
+
+/* Rotor coordinates move no body: numbered after all the others (in joint order), they stay out
+ * of every body's list of coordinates, so that the loops over those see only coordinates that
+ * move it, and an arm's other coordinates keep their places whether its drives have gears or not.
+ * Returns the number of coordinates before the rotors. */
+static int rotors_last(flex_arm *arm)
+{
+    flex_coord sorted[FLEX_MAX_COORDS];
+    int map[FLEX_MAX_COORDS], k = 0;
+    for (int pass = 0; pass < 2; pass++)
+        for (int c = 0; c < arm->ncoords; c++)
+            if ((arm->coord[c].kind == CO_ROTOR) == pass) {
+                map[c] = k;
+                sorted[k++] = arm->coord[c];
+            }
+    memcpy(arm->coord, sorted, (size_t)arm->ncoords * sizeof *sorted);
+    int moving = 0;
+    for (int c = 0; c < arm->ncoords; c++) moving += arm->coord[c].kind != CO_ROTOR;
+    for (int i = 0; i < arm->nelems; i++) {
+        flex_elem *e = &arm->elem[i];
+        if (e->kind == EL_JOINT) {
+            if (e->geared) e->rotor = map[e->rotor];
+            e->coord = map[e->coord];
+        } else if (e->kind == EL_FLEX) {
+            e->coord = map[e->coord];   /* its five stay together */
+        }
+    }
+    return moving;
 }
 
 /* A declared parameter that nothing uses is a mistake that would pass silently: `param g 0.3`
@@ -606,9 +648,10 @@ flex_status flex_arm_read(flex_arm *arm, const char *text, size_t len, const cha
     if (!st && arm->nbodies == 0) st = fail(arm, FLEX_ESYNTAX, "%s: the arm has no body", source);
     if (!st) st = flex_arm_check(arm, arm->param_value, arm->errmsg);
     if (!st) st = check_params_used(arm);
+    int nmoving = st ? 0 : rotors_last(arm);
     for (int b = 0; !st && b < arm->nbodies; b++) {   /* the coordinates that move body b */
         int nc = 0;
-        while (nc < arm->ncoords && arm->coord[nc].elem < arm->body_elem[b]) nc++;
+        while (nc < nmoving && arm->coord[nc].elem < arm->body_elem[b]) nc++;
         arm->body_ncoords[b] = nc;
     }
     if (st) {

@@ -50,8 +50,8 @@ void flex_assemble_mass(const flex_ws *ws, const double *pv, double *mm)
     const flex_arm *arm = ws->arm;
     int n = ws->n;
     memset(mm, 0, (size_t)n * (size_t)n * sizeof *mm);
-    for (int j = 0; j < arm->njoints; j++) {
-        int c = flex_arm_joint_input(arm, j + 1);
+    for (int j = 0; j < arm->njoints; j++) {   /* on the link side when a rigid gear ties the rotor */
+        int c = flex_input_coord(arm, pv, j);
         mm[c + n * c] += flex_value_of(pv, arm->elem[arm->joint_elem[j]].field[JF_INERTIA]);
     }
     for (int b = 0; b < ws->nb; b++) {
@@ -111,9 +111,9 @@ void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk)
             kk[vz + n * py] += 6 * len * kbz;       /* phy = -dvz/dx */
             kk[py + n * vz] += 6 * len * kbz;
             kk[px + n * px] += ks[2];
-        } else if (e->kind == EL_JOINT && e->geared) {
+        } else if (e->kind == EL_JOINT && e->geared && !flex_gear_rigid(pv, e)) {
             double kg = flex_value_of(pv, e->field[JF_GEAR]);
-            int l = e->coord, r = l + 1;
+            int l = e->coord, r = e->rotor;
             kk[l + n * l] += kg;
             kk[r + n * r] += kg;
             kk[l + n * r] -= kg;

@@ -35,8 +35,8 @@ void flex_chain_walk(const flex_arm *arm, const double *pv, const double *theta,
                 o[3 * c + k] = p[k];
             }
             if (u && e->geared) {   /* the rotor turns about the same axis */
-                memcpy(&u[3 * (c + 1)], &u[3 * c], 3 * sizeof *u);
-                memcpy(&o[3 * (c + 1)], &o[3 * c], 3 * sizeof *o);
+                memcpy(&u[3 * e->rotor], &u[3 * c], 3 * sizeof *u);
+                memcpy(&o[3 * e->rotor], &o[3 * c], 3 * sizeof *o);
             }
             flex_axis_rotation(e->axis, theta[e->index] + flex_value_of(pv, e->field[JF_OFFSET]) * FLEX_DEG, rel);
             compose(r, p, rel, zero);

@@ -14,6 +14,36 @@
 #define MASSLESS_TOL 1e-10
 #define RIGID_TOL 1e-12
 
+/* Which coordinates leave the eigenproblem: the braked rotor of each locked joint (the link side
+ * of a rigid joint), and the rotor a rigid gear ties to its link side. */
+static void held_coordinates(flex_ws *ws)
+{
+    const flex_arm *arm = ws->arm;
+    memset(ws->locked, 0, (size_t)ws->n);
+    for (int j = 0; j < arm->njoints; j++) {
+        const flex_elem *e = &arm->elem[arm->joint_elem[j]];
+        if (flex_gear_rigid(ws->pv, e)) ws->locked[e->rotor] = LOCK_TIED;
+        if (ws->locks >> j & 1u) ws->locked[flex_input_coord(arm, ws->pv, j)] = LOCK_HELD;
+    }
+}
+
+/* A tied rotor turns with its link side: in every shape and row of the map it copies it. */
+static void fill_tied(flex_ws *ws, int nred)
+{
+    const flex_arm *arm = ws->arm;
+    int n = ws->n;
+    for (int j = 0; j < arm->njoints; j++) {
+        const flex_elem *e = &arm->elem[arm->joint_elem[j]];
+        if (!e->geared || ws->locked[e->rotor] != LOCK_TIED) continue;
+        int r = e->rotor, l = e->coord;
+        for (int m = 0; m < ws->nmodes; m++) {
+            double *phi = &ws->shapes[(size_t)n * (size_t)m];
+            phi[r] = phi[l];
+        }
+        for (int k = 0; k < nred; k++) ws->red_map[r + n * k] = ws->red_map[l + n * k];
+    }
+}
+
 /* Reduce block k and solve its eigenproblem; appends its modes to the results. */
 static flex_status solve_block(flex_ws *ws, int k, double mtol, int shapes, int *red_off)
 {
@@ -69,6 +99,7 @@ flex_status flex_eval(flex_ws *ws, const double *theta, unsigned want)
         if (!isfinite(theta[j])) return flex_fail(ws->errmsg, FLEX_EVALUE, "joint %d angle is not finite", j + 1);
     memcpy(ws->theta, theta, (size_t)arm->njoints * sizeof *theta);
     memcpy(ws->pv, arm->param_value, (size_t)arm->nparams * sizeof *ws->pv);
+    held_coordinates(ws);
     flex_chain_walk(arm, ws->pv, theta, NULL, ws->u, ws->o, ws->bpos, ws->brot);
     int j2 = arm->njoints > 1 ? 1 : 0;   /* the plane's normal: the second joint's axis */
     memcpy(ws->normal, &ws->u[3 * arm->elem[arm->joint_elem[j2]].coord], sizeof ws->normal);
@@ -130,6 +161,7 @@ flex_status flex_eval(flex_ws *ws, const double *theta, unsigned want)
         ws->family_sorted[m] = ws->family[o];
         ws->tshare_sorted[m] = ws->tshare[o];
     }
+    if (shapes) fill_tied(ws, red_off);
     if (shapes)   /* blocks were stored with stride n: compact to nmodes (in place) */
         for (int j = 0; j < red_off; j++)
             for (int i = 0; i < red_off; i++) {

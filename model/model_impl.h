@@ -8,6 +8,8 @@
 
 #include "flex.h"
 
+#include <math.h>
+
 enum { FLEX_NAMELEN = 32, FLEX_MAX_PARAMS = 64, FLEX_MAX_ELEMS = 96, FLEX_MAX_FIELDS = 7 };
 
 /* Values beyond 1e50 in magnitude are refused: nothing physical in any unit system is that
@@ -33,10 +35,12 @@ typedef struct {
     flex_elem_kind kind;
     int line;                       /* line of the description, for messages */
     int axis;                       /* 0,1,2 = x,y,z: joint and rotate */
-    int geared;                     /* joint: has a compliant gear (rotor coordinate) */
+    int geared;                     /* joint: has a gear field (rotor coordinate); the gear is
+                                       compliant while its value is finite, rigid at +inf */
     int physical;                   /* flex: bit 0, 1, 2 set when eiy, eiz, gj give the stiffness
                                        of the y bending, z bending, torsion (else kby, kbz, kt) */
     int coord;                      /* first coordinate: joint link side; flex vy (5 follow) */
+    int rotor;                      /* joint with a gear: its rotor coordinate (else -1) */
     int index;                      /* joint number (0-based) or body number */
     flex_value field[FLEX_MAX_FIELDS];
 } flex_elem;
@@ -66,7 +70,9 @@ struct flex_arm_s {
     flex_coord coord[FLEX_MAX_COORDS];
     int joint_elem[FLEX_MAX_JOINTS];    /* element of joint j */
     int body_elem[FLEX_MAX_BODIES];     /* element of body b */
-    int body_ncoords[FLEX_MAX_BODIES];  /* coordinates upstream of body b (those that move it) */
+    int body_ncoords[FLEX_MAX_BODIES];  /* coordinates upstream of body b (those that move it;
+                                           rotors, which move no body, are numbered after all
+                                           the others and never among them) */
     char joint_name[FLEX_MAX_JOINTS][FLEX_NAMELEN];
     char body_name[FLEX_MAX_BODIES][FLEX_NAMELEN];
     flex_value omega, gravity;
@@ -94,6 +100,21 @@ void flex_axis_rotation(int axis, double angle, double r[9]);
  * (kby, or eiy / L^3), k[1] along z, k[2] torsion (kt, or gj / L); returns the length L. */
 double flex_link_stiffness(const double *pv, const flex_elem *e, double k[3]);
 
+/* Is the gear of joint element e rigid (a gear field at +inf) with parameter values pv? Then its
+ * rotor coordinate is tied to the link side. */
+static inline int flex_gear_rigid(const double *pv, const flex_elem *e)
+{
+    return e->geared && flex_value_of(pv, e->field[JF_GEAR]) == INFINITY;
+}
+
+/* Coordinate a torque on joint j (0-based) acts on with parameter values pv: the rotor of a
+ * compliant gear, else the link side. */
+static inline int flex_input_coord(const flex_arm *arm, const double *pv, int j)
+{
+    const flex_elem *e = &arm->elem[arm->joint_elem[j]];
+    return e->geared && !flex_gear_rigid(pv, e) ? e->rotor : e->coord;
+}
+
 /* ---------------------------------------------------------------- the chain (chain.c) */
 
 /* Frames along the chain at angles theta and parameter values pv, with the link-end
@@ -112,7 +133,8 @@ struct flex_ws_s {
     char errmsg[FLEX_ERRLEN];
     double pv[FLEX_MAX_PARAMS];      /* parameter values of the last evaluation */
     double theta[FLEX_MAX_JOINTS];   /* configuration of the last evaluation */
-    char *locked;              /* per coordinate: removed by a lock */
+    char *locked;              /* per coordinate, at the last evaluation: 0 active, LOCK_HELD held
+                                  by a lock, LOCK_TIED a rotor tied to its rigid gear's link side */
     int have_result;           /* the last evaluation succeeded */
 
     /* kinematics at the configuration */
@@ -142,11 +164,14 @@ struct flex_ws_s {
     int *bcls, *iscratch;
 };
 
+enum { LOCK_HELD = 1, LOCK_TIED = 2 };
+
 /* ---------------------------------------------------------------- evaluation steps */
 
 /* Jacobians of every body at the frames in ws (u, o, bpos). */
 void flex_body_jacobians(flex_ws *ws);
-/* M = sum rotor J e e^T + sum_b m Jv^T Jv + Jw^T (R I R^T) Jw, with parameter values pv. */
+/* M = sum rotor J e e^T + sum_b m Jv^T Jv + Jw^T (R I R^T) Jw, with parameter values pv (a
+ * rotor tied to a rigid gear puts its inertia on the link side). */
 void flex_assemble_mass(const flex_ws *ws, const double *pv, double *mm);
 /* K: elastic blocks of each link, gear springs, gravity Hessian, with parameter values pv. */
 void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk);

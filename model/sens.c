@@ -41,6 +41,9 @@ flex_status flex_eigen_sensitivity(flex_ws *ws, int param, double *dlambda)
     size_t nn = (size_t)n * (size_t)n;
     double *dm = ws->dm, *dk = ws->dk, *mp = ws->bm, *kp = ws->bk;   /* block scratch is free now */
     double p0 = ws->pv[param], h = 1e-6 * fmax(fabs(p0), 1e-3);
+    if (!isfinite(p0))
+        return flex_fail(ws->errmsg, FLEX_EVALUE, "parameter %s=%g is not finite (a rigid gear): its sensitivity is "
+                         "not defined; give it a finite value first", arm->param_name[param], p0);
     int geometric = is_geometric(arm, param);
     /* a parameter that moves no frame (stiffness, mass, inertia, gravity) leaves the Jacobians
      * as they are: only M and K are assembled again; no eigensolves */

@@ -95,9 +95,6 @@ flex_status flex_ws_set_locks(flex_ws *ws, unsigned lock_mask)
     int nj = ws->arm->njoints;
     if (nj < (int)(8 * sizeof lock_mask) && (lock_mask >> nj) != 0)
         return flex_fail(ws->errmsg, FLEX_ELOCK, "lock: the arm has %d joints", nj);
-    ws->locks = lock_mask;
-    memset(ws->locked, 0, (size_t)ws->n);
-    for (int j = 0; j < nj; j++)
-        if (lock_mask >> j & 1u) ws->locked[flex_arm_joint_input(ws->arm, j + 1)] = 1;
+    ws->locks = lock_mask;   /* which coordinate that holds follows the gears' values: flex_eval */
     return FLEX_OK;
 }

@@ -203,27 +203,21 @@ static double get_param_at(const char *file, int line, const flex_arm *arm, cons
 #define GET_PARAM(arm, name) get_param_at(__FILE__, __LINE__, (arm), (name))
 
 /* Kind of each coordinate: j > 0 the link side of joint j, -j its geared rotor, 0 a deflection.
- * The rotor of a compliant gear is NAME_rotor and the torque acts on it (flex_arm_joint_input). */
+ * The rotor of a gear is NAME_rotor; the torque acts on it while the gear is compliant
+ * (flex_arm_joint_input), on the link side while it is rigid (gear = inf). */
 static void classify_coords(const flex_arm *arm, int kind[NMAX])
 {
     int n = flex_arm_ncoords(arm);
-    for (int i = 0; i < n; i++)
-        kind[i] = 0;
+    for (int i = 0; i < n; i++) {
+        int j = 0;
+        CHECK_TRUE(flex_arm_coord_joint(arm, i, &j) == FLEX_OK);
+        const char *name = flex_arm_coord_name(arm, i);
+        size_t len = strlen(name);
+        kind[i] = len > 6 && strcmp(name + len - 6, "_rotor") == 0 ? -j : j;
+    }
     for (int j = 1; j <= flex_arm_njoints(arm); j++) {
         int c = flex_arm_joint_input(arm, j);
-        CHECK_TRUE(c >= 0 && c < n);
-        const char *name = flex_arm_coord_name(arm, c);
-        size_t len = strlen(name);
-        if (len > 6 && strcmp(name + len - 6, "_rotor") == 0) {
-            char link[64];
-            CHECK_TRUE(len - 6 < sizeof link);
-            memcpy(link, name, len - 6);
-            link[len - 6] = '\0';
-            kind[c] = -j;
-            kind[COORD(arm, link)] = j;
-        } else {
-            kind[c] = j;
-        }
+        CHECK_TRUE(c >= 0 && c < n && (kind[c] == j || kind[c] == -j));
     }
 }
 
@@ -375,11 +369,14 @@ static void test_reference_structure(void **state)
     (void)state;
     set_ctx("reference arm");
     flex_arm *arm = REFERENCE_ARM();
+    /* the 13 of notes 2, and a rotor per joint (drive compliance kg1..kg3, rigid by default:
+     * tied to the link side) */
     static const char *const coords[] = {"th1", "th2", "vy2", "vz2", "phx2", "phy2", "phz2",
-                                         "th3", "vy3", "vz3", "phx3", "phy3", "phz3"};
+                                         "th3", "vy3", "vz3", "phx3", "phy3", "phz3",
+                                         "th1_rotor", "th2_rotor", "th3_rotor"};
     CHECK_INT(3, flex_arm_njoints(arm));
     CHECK_INT(2, flex_arm_nbodies(arm));
-    CHECK_INT(13, flex_arm_ncoords(arm));
+    CHECK_INT(16, flex_arm_ncoords(arm));
     for (size_t i = 0; i < sizeof coords / sizeof coords[0]; i++) {
         set_ctx("coordinate %s", coords[i]);
         int c = COORD(arm, coords[i]);
@@ -396,13 +393,18 @@ static void test_reference_structure(void **state)
     static const struct { const char *name; double value; } params[] = {
         {"j1", 0.01342}, {"j2", 0.03728}, {"j3", 0.01342}, {"m", 0.3846}, {"l", 1.0},
         {"k", 1.0},      {"kt", 0.75},    {"jtip", 0.0},   {"kt3", 1.0},  {"g", 0.0},
-        {"omega", 7.631}};
-    CHECK_INT(11, flex_arm_nparams(arm));
+        {"omega", 7.631}, {"kg1", INFINITY}, {"kg2", INFINITY}, {"kg3", INFINITY}, {"jtipx", 0.0}};
+    CHECK_INT(15, flex_arm_nparams(arm));
     for (size_t i = 0; i < sizeof params / sizeof params[0]; i++) {
         set_ctx("parameter %s", params[i].name);
         int idx = flex_arm_param_index(arm, params[i].name);
-        CHECK_TRUE(idx >= 0);
+        CHECK_INT((int)i, idx);   /* the parameters of the paper first, in their old places */
         CHECK_TRUE(strcmp(flex_arm_param_name(arm, idx), params[i].name) == 0);
+        if (isinf(params[i].value)) {   /* a rigid drive */
+            CHECK_TRUE(param_value(arm, idx) == INFINITY);
+            CHECK_TRUE(GET_PARAM(arm, params[i].name) == INFINITY);
+            continue;
+        }
         CHECK_REL(params[i].value, param_value(arm, idx), 1e-15);
         CHECK_REL(params[i].value, GET_PARAM(arm, params[i].name), 1e-15);
     }

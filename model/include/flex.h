@@ -92,8 +92,10 @@ const char *flex_arm_errmsg(const flex_arm *arm);
 const char *flex_arm_source(const flex_arm *arm);
 
 /* Named parameters. Setting checks the whole arm (FLEX_EVALUE with a message for a negative
- * stiffness, mass, length, an inertia tensor that is not positive semi-definite...); a rejected
- * value leaves every parameter as it was. */
+ * stiffness, mass, length, an inertia tensor that is not positive semi-definite, an infinite
+ * value where only a gear stiffness may be +inf...); NaN and -inf are refused; a rejected value
+ * leaves every parameter as it was. A parameter may hold +inf (a rigid gear): its value getters
+ * return inf. */
 flex_status flex_arm_set(flex_arm *arm, const char *name, double value);
 flex_status flex_arm_set_index(flex_arm *arm, int i, double value);
 /* Several parameters at once (index[n], value[n]): all are applied, then the arm is checked
@@ -119,8 +121,10 @@ int flex_arm_coord_index(const flex_arm *arm, const char *name);
 flex_status flex_arm_coord_joint(const flex_arm *arm, int coord, int *joint);
 const char *flex_arm_body_name(const flex_arm *arm, int b);
 int flex_arm_body_index(const flex_arm *arm, const char *name);
-/* Coordinate a torque on joint j (1-based) acts on: the rotor side of a compliant gear; -1 if
- * the arm has no joint j. */
+/* Coordinate a torque on joint j (1-based) acts on: the rotor side of a compliant gear (a gear
+ * of finite stiffness); the link side of a joint without a gear or with a rigid one (gear at
+ * +inf, whose rotor coordinate is tied to the link side); -1 if the arm has no joint j. It
+ * follows the gear's current value; the coordinates themselves never depend on a value. */
 int flex_arm_joint_input(const flex_arm *arm, int joint);
 /* rad/s per model frequency unit (the description's `omega`, 1 if not given; 0 for NULL). */
 double flex_arm_omega(const flex_arm *arm);
@@ -142,7 +146,9 @@ const char *flex_ws_errmsg(const flex_ws *ws);
 /* The workspace's arm. */
 const flex_arm *flex_ws_arm(const flex_ws *ws);
 
-/* Joints to lock, as a bit set: bit j-1 locks joint j (its rotor coordinate is removed). */
+/* Joints to lock, as a bit set: bit j-1 locks joint j: its rotor is braked, i.e. the coordinate
+ * a torque acts on (flex_arm_joint_input, at each evaluation) is held. For a rigid joint that
+ * fixes its angle; behind a compliant gear the link side still moves on the gear spring. */
 flex_status flex_ws_set_locks(flex_ws *ws, unsigned lock_mask);
 
 /* What flex_eval computes besides frequencies. */
@@ -183,8 +189,8 @@ flex_status flex_mode_tshare(const flex_ws *ws, int mode, double *share);
 flex_status flex_mode_shape(const flex_ws *ws, int mode, const double **shape);
 
 /* Linearized matrices of the last evaluation, full coordinates (ncoords x ncoords, locked
- * coordinates included: their rows and columns are what they would be if free). NULL when
- * there is no result. */
+ * coordinates included: their rows and columns are what they would be if free; the rotor of a
+ * rigid gear has zero rows, its inertia sits on the link side). NULL when there is no result. */
 const double *flex_mass_matrix(const flex_ws *ws);
 const double *flex_stiffness_matrix(const flex_ws *ws);
 /* Reduced model: Ma and Kc (nmodes x nmodes) and the map T (ncoords x nmodes) with q = T a.
@@ -199,7 +205,8 @@ const double *flex_reduction_map(const flex_ws *ws);
  * the first-order perturbation of a simple eigenvalue with mass-normalized full shapes, for
  * every mode (rigid modes get 0). dM/dp and dK/dp come from a central difference of the
  * assembly only (no eigensolves), exact up to roundoff for parameters that enter linearly
- * (stiffnesses, masses, inertias, gravity). The arm is not touched. */
+ * (stiffnesses, masses, inertias, gravity). FLEX_EVALUE for a parameter that is not finite (a
+ * rigid gear at +inf: give it a finite value first). The arm is not touched. */
 flex_status flex_eigen_sensitivity(flex_ws *ws, int param, double *dlambda);
 
 /* ---------------------------------------------------------------- frequency response */
