@@ -26,10 +26,13 @@ static const char freq_usage[] =
     "  --configs FILE    CSV: config,theta1_deg,theta2_deg,theta3_deg[,lock] (- = stdin)\n"
     "  --lock J,...      lock joints (added to a row's lock column)\n"
     "  --unit U          norm (multiples of omega, default), Hz or rad/s\n"
-    "  --format F        table (default) or csv: config,theta*_deg,mode,family,freq\n"
+    "  --format F        table (default) or csv: config,theta*_deg,mode,family,freq,tshare\n"
+    "                    (tshare: the tangential share of the mode's kinetic energy, 0..1;\n"
+    "                    the family is t from 0.5 up)\n"
     "\n"
-    "Locking a joint brakes its rotor: a rigid joint's angle is held; behind a compliant gear\n"
-    "the link side still moves on the gear spring.\n";
+    "Locking a joint brakes its rotor: a rigid joint's angle is held (a joint without a gear,\n"
+    "or with gear=inf); behind a compliant gear (finite gear=) the link side still moves on\n"
+    "the gear spring.\n";
 
 static const char sweep_usage[] =
     "usage: flexid sweep [--arm FILE] [--set NAME=VALUE]...\n"
@@ -53,6 +56,7 @@ typedef struct {
     double unit;
     int njoints, rows;
     int ids[FLEX_MAX_COORDS];
+    double tshare[FLEX_MAX_COORDS];
     /* for --plot: one entry per printed mode */
     int keep, nkept, cap;
     double *kx, *kf;
@@ -124,7 +128,7 @@ static void print_header(const freq_run *r)
     if (r->o->csv) {
         printf("config");
         fio_angle_header(stdout, r->njoints);
-        printf(",mode,family,freq%s\n", r->tracker ? ",track" : "");
+        printf(",mode,family,freq%s\n", r->tracker ? ",track" : ",tshare");
     } else {
         printf("%-10s", "config");
         for (int j = 0; j < r->njoints; j++) printf(" %9s%d", "theta", j + 1);
@@ -145,6 +149,7 @@ static int run_config(freq_run *r, const char *id, const double *deg, unsigned l
         return cli_fail(EXIT_COMPUTE, "config %s: mode tracking failed", id);
     const double *freq = flex_freqs(r->ws);
     const flex_family *family = flex_families(r->ws);
+    for (int m = 0; m < flex_nmodes(r->ws); m++) flex_mode_tshare(r->ws, m, &r->tshare[m]);
     for (int m = 0; m < flex_nmodes(r->ws); m++) {
         double f = freq[m] * r->unit;
         char fam = (char)family[m];
@@ -154,6 +159,7 @@ static int run_config(freq_run *r, const char *id, const double *deg, unsigned l
             for (int j = 0; j < r->njoints; j++) printf(",%.10g", deg[j]);
             printf(",%d,%c,%.10g", m + 1, fam, f);
             if (r->tracker) printf(",%d", r->ids[m]);
+            else printf(",%.6g", r->tshare[m]);
             putchar('\n');
         } else {
             printf("%-10s", id);

@@ -1,6 +1,10 @@
 /* family.c: mode families (docs/model.md, "Frequencies and families"): a coordinate's class
  * from its axis against the plane's normal, and a mode's tangential share of kinetic energy
- * (where its energy lives, not its rank), which names its family. */
+ * (where its energy lives, not its rank), which names its family. The share splits the energy
+ * exactly, so it moves continuously with the geometry: a body's translation into its part along
+ * the normal n and in the plane; its rotation, with the full inertia tensor, as
+ * w . L = (w . n)(L . n) + (rest), L = I w, the first term in-plane motion (turning about n);
+ * a rotor's energy by (axis . n)^2. */
 #include "model_impl.h"
 
 #include <math.h>
@@ -26,10 +30,12 @@ double flex_tangential_share(const flex_ws *ws, const double *phi)
     int n = ws->n;
     double et = 0, er = 0;
     const double *nv = ws->normal;
-    for (int j = 0; j < arm->njoints; j++) {
-        int c = flex_arm_joint_input(arm, j + 1);
+    for (int j = 0; j < arm->njoints; j++) {   /* a rotor spins about its joint's axis */
+        int c = flex_input_coord(arm, pv, j);
         double e = flex_value_of(pv, arm->elem[arm->joint_elem[j]].field[JF_INERTIA]) * phi[c] * phi[c];
-        if (flex_coord_class(ws, c) == CLASS_R) er += e; else et += e;
+        double an = dot3(&ws->u[3 * c], nv);
+        er += e * an * an;
+        et += e * (1 - an * an);
     }
     for (int b = 0; b < ws->nb; b++) {
         const flex_elem *e = &arm->elem[arm->body_elem[b]];
@@ -39,11 +45,27 @@ double flex_tangential_share(const flex_ws *ws, const double *phi)
                 v[k] += ws->jv[3 * n * b + 3 * c + k] * phi[c];
                 w[k] += ws->jw[3 * n * b + 3 * c + k] * phi[c];
             }
-        double vn = dot3(v, nv), wn = dot3(w, nv), vv = dot3(v, v), ww = dot3(w, w);
-        double ibar = flex_value_of(pv, e->field[BF_IXX]) + flex_value_of(pv, e->field[BF_IYY])
-                      + flex_value_of(pv, e->field[BF_IZZ]);   /* scale for rotations */
-        et += m * vn * vn + ibar / 3 * (ww - wn * wn);
-        er += m * (vv - vn * vn) + ibar / 3 * wn * wn;
+        double vn = dot3(v, nv), vv = dot3(v, v);
+        et += m * vn * vn;
+        er += m * (vv - vn * vn);
+        /* L = R I R^T w: the body's tensor in its frame, turned into the base frame */
+        double il[9], wb[3], lb[3], l[3];
+        const double *r = &ws->brot[9 * b];
+        il[0] = flex_value_of(pv, e->field[BF_IXX]);
+        il[4] = flex_value_of(pv, e->field[BF_IYY]);
+        il[8] = flex_value_of(pv, e->field[BF_IZZ]);
+        il[1] = il[3] = flex_value_of(pv, e->field[BF_IXY]);
+        il[2] = il[6] = flex_value_of(pv, e->field[BF_IXZ]);
+        il[5] = il[7] = flex_value_of(pv, e->field[BF_IYZ]);
+        for (int k = 0; k < 3; k++) wb[k] = dot3(&r[3 * k], w);   /* R^T w */
+        for (int k = 0; k < 3; k++) lb[k] = il[k] * wb[0] + il[k + 3] * wb[1] + il[k + 6] * wb[2];
+        for (int k = 0; k < 3; k++) l[k] = r[k] * lb[0] + r[k + 3] * lb[1] + r[k + 6] * lb[2];
+        double wn = dot3(w, nv), ln = dot3(l, nv);
+        er += wn * ln;
+        et += dot3(w, l) - wn * ln;
     }
-    return et + er > 0 ? et / (et + er) : 0.5;
+    /* the total is the mode's kinetic energy, > 0; with a tilted full tensor one part can dip
+     * just below 0 (the cross term of the two rotations is shared), hence the clamp */
+    if (!(et + er > 0)) return 0.5;
+    return fmin(1, fmax(0, et / (et + er)));
 }

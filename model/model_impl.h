@@ -182,7 +182,8 @@ void flex_split_blocks(flex_ws *ws);
  * both (CLASS_MIXED, an axis neither parallel nor perpendicular to the plane's normal). */
 enum { CLASS_T = 1, CLASS_R = 2, CLASS_MIXED = 3 };
 int flex_coord_class(const flex_ws *ws, int c);
-/* Tangential share of the kinetic energy of a full-coordinate shape. */
+/* Tangential share of the kinetic energy of a full-coordinate shape, from the exact split of
+ * each body's and rotor's energy into motion along the plane's normal and in the plane. */
 double flex_tangential_share(const flex_ws *ws, const double *phi);
 
 /* ---------------------------------------------------------------- reduction (reduce.c) */

@@ -547,6 +547,48 @@ static int freq_rows(struct run *r, struct modes *ms, const char *what, const ch
     return 1;
 }
 
+/* 3b. The tangential share of each mode's energy is the CSV's last column: 0..1, the family t
+ * from 0.5 up; 0 or 1 where the families split exactly (the reference arm), strictly between
+ * for an arm whose elbow axis is tilted. */
+static void test_freq_tshare(void **state)
+{
+    (void)state;
+    static const char tilted[] =
+        "joint th1 axis=z inertia=0.01342\nrigid z=1\njoint th2 axis=y offset=-90 inertia=0.03728\n"
+        "flex 2 length=1 kb=1 kt=0.75\nbody elbow mass=0.3846\nrotate axis=x angle=20\n"
+        "joint th3 axis=y inertia=0.01342\nflex 3 length=1 kb=1 kt=1\nbody tip mass=1\n";
+    char path[4096];
+    tmp_text(path, sizeof path, "tilted-elbow.arm", tilted);
+    for (int arm = 0; arm < 2; arm++) {
+        struct run r;
+        const char *what = arm ? "freq on a tilted elbow" : "freq on the reference arm";
+        if (arm)
+            flexid(&r, "freq", "--arm", path, "--at", "0,60,60", "--format", "csv", NULL);
+        else
+            flexid(&r, "freq", "--at", "0,60,60", "--format", "csv", NULL);
+        if (expect_ok(&r, what)) {
+            struct csv c;
+            csv_parse(&c, r.out);
+            long cs = csv_col(&c, "tshare"), cf = csv_col(&c, "family"), cq = csv_col(&c, "freq");
+            CHECK(&r, c.n > 1 && cs >= 0 && (size_t)cs == c.rows[0].n - 1, "%s: tshare is not the last column", what);
+            size_t mixed = 0;
+            for (size_t i = 1; cs >= 0 && i < c.n; i++) {
+                double s, f;
+                int ok = parse_num(csv_get(&c, i, cs), &s) && parse_num(csv_get(&c, i, cq), &f);
+                CHECK(&r, ok && s >= 0 && s <= 1, "%s: row %zu tshare \"%s\"", what, i, csv_get(&c, i, cs));
+                if (!ok) continue;
+                CHECK(&r, csv_get(&c, i, cf)[0] == (s >= 0.5 ? 't' : 'r'), "%s: row %zu family against tshare %g", what, i, s);
+                if (!arm) CHECK(&r, s == 0 || s == 1, "%s: row %zu tshare %g, want 0 or 1", what, i, s);
+                mixed += f != 0 && s > 1e-3 && s < 1 - 1e-3;
+            }
+            if (arm) CHECK(&r, mixed > 0, "%s: no flexible mode shares its energy between the families", what);
+            csv_free(&c);
+        }
+        run_free(&r);
+    }
+    end_test();
+}
+
 /* 3. --unit hz and rad/s scale the normalized frequencies by omega (and 1/2pi). */
 static void test_freq_units(void **state)
 {
@@ -1424,6 +1466,7 @@ int main(void)
         cmocka_unit_test(test_help),
         cmocka_unit_test(test_freq_notes_table),
         cmocka_unit_test(test_freq_tip_inertia_gravity),
+        cmocka_unit_test(test_freq_tshare),
         cmocka_unit_test(test_freq_units),
         cmocka_unit_test(test_freq_table_format),
         cmocka_unit_test(test_freq_default_format_is_table),

@@ -181,8 +181,11 @@ const flex_family *flex_families(const flex_ws *ws);
 /* One mode (0 <= mode < nmodes, else FLEX_EINVAL). */
 flex_status flex_mode_freq(const flex_ws *ws, int mode, double *freq);
 flex_status flex_mode_family(const flex_ws *ws, int mode, flex_family *family);
-/* Tangential share of the mode's kinetic energy, in [0,1] (exactly 0 or 1 in a block whose
- * coordinates all move in one family; rigid modes included). */
+/* Tangential share of the mode's kinetic energy, in [0,1]: each body's energy split exactly
+ * with its full inertia tensor into motion along the plane's normal (translation along it,
+ * rotation about in-plane axes: tangential) and in the plane, a rotor's by (axis . normal)^2;
+ * continuous in the geometry, exactly 0 or 1 in a block whose coordinates all move in one family;
+ * rigid modes included. The family is 't' when the share is at least 1/2. */
 flex_status flex_mode_tshare(const flex_ws *ws, int mode, double *share);
 /* Mass-normalized shape of a mode in full coordinates (length ncoords; locked coordinates 0),
  * pointing into the workspace. FLEX_ESTATE without FLEX_WANT_SHAPES. */
