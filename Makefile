@@ -77,7 +77,7 @@ CLI_OBJ     := $(CLI_SRC:%.c=$(BUILD)/%.o)
 SONAME      := libflexid.so.$(SOVERSION)
 FUZZ_TARGETS := arm peaks sweep spec cli
 UNIT_TESTS  := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce \
-               $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads
+               $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads $(BUILD)/test_gravity
 CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli
 TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
 
@@ -158,7 +158,7 @@ $(BUILD)/flexid: $(BUILD)/cli/main.o $(CLI_OBJ) $(BUILD)/libflexid.a
 # unit tests per module; they link the static library (and look into the module's folder)
 UNIT_LINK = $(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) $(LIB_DEPS)
 $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce $(BUILD)/test_ident \
-$(BUILD)/test_threads: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
+$(BUILD)/test_threads $(BUILD)/test_gravity: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
 $(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)

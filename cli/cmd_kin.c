@@ -1,5 +1,7 @@
 /* cmd_kin.c: `flexid kin`: position and orientation of every body in the base frame at a
- * configuration and optional deflections (the exact product of the chain's transforms). */
+ * configuration and optional deflections (the exact product of the chain's transforms); under
+ * gravity the static deflection and the sagged pose the model is linearized at (docs/model.md,
+ * "Gravity"). */
 #include "cli.h"
 #include "commands.h"
 
@@ -11,8 +13,12 @@ static const char kin_usage[] =
     "                  [--deflect COORD=VALUE]... [--format table|csv]\n"
     "\n"
     "Position and orientation of each body (reference arm: elbow, tip) in the base frame.\n"
-    "--deflect sets a deflection coordinate (vy2 vz2 phx2 phy2 phz2 vy3 ... for the reference\n"
-    "arm; lengths in arm units, rotations in radians, at most 1e6 in magnitude). CSV columns:\n"
+    "Under gravity (g != 0, linearized at the equilibrium) the pose is the sagged one of the\n"
+    "static equilibrium, every rotor held at --at, and the table also lists that static\n"
+    "deflection coordinate by coordinate (a buckled arm fails with exit status 1).\n"
+    "--deflect sets a deflection coordinate instead (vy2 vz2 phx2 phy2 phz2 vy3 ... for the\n"
+    "reference arm; lengths in arm units, end rotations as rotation vectors in radians, at most\n"
+    "1e6 in magnitude; no static solve then). CSV columns:\n"
     "body,x,y,z,xx,xy,xz,yx,yy,yz,zx,zy,zz  where (xx,xy,xz) is the body's x axis.\n";
 
 enum { OPT_DEFLECT = 2100 };
@@ -43,6 +49,7 @@ int cmd_kin(int argc, char **argv)
     flex_arm *arm = cli_load_arm(&o);
     if (!arm) return EXIT_USAGE;
     int rc = EXIT_OK, nj = flex_arm_njoints(arm);
+    flex_ws *ws = NULL;
     double deg[FLEX_MAX_JOINTS], th[FLEX_MAX_JOINTS], q[FLEX_MAX_COORDS] = { 0 };
     char err[256];
     if (cli_parse_angles(o.at, nj, deg, err, sizeof err)) { rc = cli_error("--at %s", err); goto done; }
@@ -66,10 +73,23 @@ int cmd_kin(int argc, char **argv)
         }
         q[k] = v;
     }
+    /* under gravity, without deflections given: the equilibrium the model is linearized at */
+    if (ka.ndefl == 0 && flex_arm_gravity(arm) != 0 && flex_arm_gravity_pose(arm) == FLEX_POSE_EQUILIBRIUM) {
+        const double *qs;
+        if (!(ws = flex_ws_new(arm))) { rc = cli_error("out of memory"); goto done; }
+        if (flex_eval(ws, th, 0) != FLEX_OK) { rc = cli_fail(EXIT_COMPUTE, "kin: %s", flex_ws_errmsg(ws)); goto done; }
+        flex_static_deflection(ws, &qs);
+        if (!o.csv) {
+            printf("static deflection under gravity g=%g (rotors held at the commanded angles)\n", flex_arm_gravity(arm));
+            for (int c = 0; c < flex_arm_ncoords(arm); c++)
+                if (fabs(qs[c]) > 1e-12) printf("  %-12s %12.6f\n", flex_arm_coord_name(arm, c), qs[c]);
+        }
+    }
     if (o.csv) puts("body,x,y,z,xx,xy,xz,yx,yy,yz,zx,zy,zz");
     for (int b = 0; b < flex_arm_nbodies(arm); b++) {
         double p[3], r[9];
-        flex_body_pose(arm, th, q, b, p, r);
+        if (ws) flex_body_frame(ws, b, p, r);
+        else flex_body_pose(arm, th, q, b, p, r);
         if (o.csv) {
             printf("%s", flex_arm_body_name(arm, b));
             for (int k = 0; k < 3; k++) printf(",%.12g", p[k]);
@@ -83,6 +103,7 @@ int cmd_kin(int argc, char **argv)
     }
     if (fflush(stdout) != 0 || ferror(stdout)) rc = cli_error("writing the output failed");
 done:
+    flex_ws_free(ws);
     flex_arm_free(arm);
     return rc;
 }

@@ -38,6 +38,7 @@ const char *flex_strerror(flex_status st)
     case FLEX_ELOCK: return "no such joint to lock";
     case FLEX_ELIMIT: return "arm too large";
     case FLEX_ESTATE: return "no such result: evaluate first (with shapes)";
+    case FLEX_EBUCKLED: return "no stable static equilibrium under gravity (buckled)";
     }
     return "unknown status";
 }
@@ -106,6 +107,7 @@ flex_arm *flex_arm_new(void)
     if (arm) {
         arm->omega = (flex_value){ -1, 1.0 };
         arm->gravity = (flex_value){ -1, 0.0 };
+        arm->gravity_pose = FLEX_POSE_EQUILIBRIUM;
     }
     return arm;
 }
@@ -146,7 +148,6 @@ static const char *constraint_text(constraint c)
     }
     return "finite, at most 1e50 in magnitude";
 }
-
 
 double flex_link_stiffness(const double *pv, const flex_elem *e, double k[3])
 {
@@ -295,6 +296,18 @@ int flex_arm_njoints(const flex_arm *arm) { return arm ? arm->njoints : 0; }
 int flex_arm_ncoords(const flex_arm *arm) { return arm ? arm->ncoords : 0; }
 int flex_arm_nbodies(const flex_arm *arm) { return arm ? arm->nbodies : 0; }
 double flex_arm_omega(const flex_arm *arm) { return arm ? flex_value_of(arm->param_value, arm->omega) : 0; }
+double flex_arm_gravity(const flex_arm *arm) { return arm ? flex_value_of(arm->param_value, arm->gravity) : 0; }
+flex_gravity_pose flex_arm_gravity_pose(const flex_arm *arm) { return arm ? arm->gravity_pose : FLEX_POSE_EQUILIBRIUM; }
+
+flex_status flex_arm_set_gravity_pose(flex_arm *arm, flex_gravity_pose pose)
+{
+    if (!arm) return FLEX_EINVAL;
+    arm->errmsg[0] = '\0';
+    if (pose != FLEX_POSE_EQUILIBRIUM && pose != FLEX_POSE_UNDEFLECTED)
+        return fail(arm, FLEX_EINVAL, "gravity pose %d: neither equilibrium nor undeflected", (int)pose);
+    arm->gravity_pose = pose;
+    return FLEX_OK;
+}
 int flex_arm_omega_param(const flex_arm *arm) { return arm ? arm->omega.param : -1; }
 
 const char *flex_arm_coord_name(const flex_arm *arm, int i)
@@ -559,11 +572,20 @@ static flex_status parse_line(flex_arm *arm, char *text, const char *source, int
         return FLEX_OK;
     }
     if (strcmp(words[0], "omega") == 0 || strcmp(words[0], "gravity") == 0) {
-        int *seen = words[0][0] == 'o' ? &arm->omega_line : &arm->gravity_line;
-        if (nw != 2) return fail(arm, FLEX_ESYNTAX, "%s: expected: %s VALUE", where, words[0]);
+        int grav = words[0][0] == 'g', *seen = grav ? &arm->gravity_line : &arm->omega_line;
+        if (nw != 2 && !(grav && nw == 3))
+            return fail(arm, FLEX_ESYNTAX, "%s: expected: %s", where,
+                        grav ? "gravity VALUE [linearize=equilibrium|undeflected]" : "omega VALUE");
         if (*seen) return fail(arm, FLEX_ESYNTAX, "%s: %s given twice (line %d)", where, words[0], *seen);
+        if (nw == 3) {
+            if (strcmp(words[2], "linearize=equilibrium") == 0) arm->gravity_pose = FLEX_POSE_EQUILIBRIUM;
+            else if (strcmp(words[2], "linearize=undeflected") == 0) arm->gravity_pose = FLEX_POSE_UNDEFLECTED;
+            else
+                return fail(arm, FLEX_ESYNTAX, "%s: expected linearize=equilibrium or linearize=undeflected, got "
+                            "\"%.40s\"", where, words[2]);
+        }
         *seen = line;
-        return parse_value(arm, words[1], words[0][0] == 'o' ? &arm->omega : &arm->gravity, where);
+        return parse_value(arm, words[1], grav ? &arm->gravity : &arm->omega, where);
     }
     for (int i = 0; i < NSTMTS; i++)
         if (strcmp(words[0], stmts[i].word) == 0)
@@ -661,6 +683,7 @@ flex_status flex_arm_read(flex_arm *arm, const char *text, size_t len, const cha
         memcpy(arm->errmsg, keep, sizeof keep);
         arm->omega = (flex_value){ -1, 1.0 };
         arm->gravity = (flex_value){ -1, 0.0 };
+        arm->gravity_pose = FLEX_POSE_EQUILIBRIUM;
     }
     return st;
 }

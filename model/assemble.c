@@ -1,7 +1,8 @@
 /* assemble.c: the linearized matrices at a configuration (docs/model.md, "Energies"): exact
  * body Jacobians in closed form (axis x lever arm for a rotation, the frame axis for a
  * translation), M from rotor inertias and bodies, K from the cantilever blocks of each link with
- * the documented signs, gear springs, and the gravity Hessian. */
+ * the documented signs, gear springs, and the gravity Hessian (exact at the static equilibrium,
+ * static.c; or the legacy one of the undeflected pose, here). */
 #include "model_impl.h"
 
 #include <math.h>
@@ -92,7 +93,7 @@ void flex_assemble_mass(const flex_ws *ws, const double *pv, double *mm)
     }
 }
 
-void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk)
+void flex_assemble_elastic(const flex_ws *ws, const double *pv, double *kk)
 {
     const flex_arm *arm = ws->arm;
     int n = ws->n;
@@ -120,8 +121,19 @@ void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk)
             kk[r + n * l] -= kg;
         }
     }
+}
+
+void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk)
+{
+    const flex_arm *arm = ws->arm;
+    int n = ws->n;
+    flex_assemble_elastic(ws, pv, kk);
     double g = flex_value_of(pv, arm->gravity);
     if (g == 0) return;
+    if (ws->equilibrium) {
+        flex_gravity_derivatives(ws, pv, g, NULL, kk);
+        return;
+    }
     /* the gravity Hessian g d2(sum m z)/dq dq (transforms linear in each coordinate) */
     for (int b = 0; b < ws->nb; b++) {
         double m = flex_value_of(pv, arm->elem[arm->body_elem[b]].field[BF_MASS]);

@@ -1,5 +1,6 @@
-/* eval.c: the model at one configuration (docs/model.md, sections on energies, condensation and
- * frequencies): frames and Jacobians (chain.c, assemble.c), M and K, the split into uncoupled
+/* eval.c: the model at one configuration (docs/model.md, sections on energies, condensation,
+ * frequencies and gravity): the held and tied coordinates, the static equilibrium under gravity
+ * (static.c), frames and Jacobians (chain.c, assemble.c), M and K, the split into uncoupled
  * blocks (blocks.c), each block reduced and solved (reduce.c), modes sorted with their families
  * (family.c); and the getters of the results. Everything works in the workspace (ws.c). */
 #include "model_impl.h"
@@ -13,6 +14,12 @@
  * resolves stiffness ranges of 1e10). */
 #define MASSLESS_TOL 1e-10
 #define RIGID_TOL 1e-12
+
+void flex_walk(flex_ws *ws, const double *pv)
+{
+    flex_chain_walk(ws->arm, pv, ws->theta, ws->equilibrium ? ws->qwalk : NULL, ws->u, ws->o, ws->bpos, ws->brot);
+    flex_body_jacobians(ws);
+}
 
 /* Which coordinates leave the eigenproblem: the braked rotor of each locked joint (the link side
  * of a rigid joint), and the rotor a rigid gear ties to its link side. */
@@ -99,14 +106,23 @@ flex_status flex_eval(flex_ws *ws, const double *theta, unsigned want)
         if (!isfinite(theta[j])) return flex_fail(ws->errmsg, FLEX_EVALUE, "joint %d angle is not finite", j + 1);
     memcpy(ws->theta, theta, (size_t)arm->njoints * sizeof *theta);
     memcpy(ws->pv, arm->param_value, (size_t)arm->nparams * sizeof *ws->pv);
+    int n = ws->n;
     held_coordinates(ws);
-    flex_chain_walk(arm, ws->pv, theta, NULL, ws->u, ws->o, ws->bpos, ws->brot);
+    /* under gravity the linearization point is the static equilibrium (only then is anything
+     * solved: without gravity the evaluation is what it always was) */
+    int was = ws->equilibrium;
+    ws->equilibrium = flex_value_of(ws->pv, arm->gravity) != 0 && arm->gravity_pose == FLEX_POSE_EQUILIBRIUM;
+    if (ws->equilibrium) {
+        flex_status st = flex_static_solve(ws, ws->pv);
+        if (st) return st;
+    } else {
+        if (was) memset(ws->qstat, 0, (size_t)n * sizeof *ws->qstat);
+        flex_walk(ws, ws->pv);
+    }
     int j2 = arm->njoints > 1 ? 1 : 0;   /* the plane's normal: the second joint's axis */
     memcpy(ws->normal, &ws->u[3 * arm->elem[arm->joint_elem[j2]].coord], sizeof ws->normal);
-    flex_body_jacobians(ws);
     flex_assemble_mass(ws, ws->pv, ws->mass);
     flex_assemble_stiffness(ws, ws->pv, ws->stiff);
-    int n = ws->n;
     /* values are bounded at 1e50, so M and K are finite; a second line of defence on the
      * diagonals, which an infinite Jacobian or stiffness would reach first (kept cheap) */
     for (int i = 0; i < n; i++)
@@ -237,6 +253,14 @@ flex_status flex_mode_shape(const flex_ws *ws, int mode, const double **shape)
     if (!st && !ws->have_shapes) st = FLEX_ESTATE;
     if (!st) *shape = &ws->shapes[(size_t)ws->n * (size_t)ws->order[mode]];
     return st;
+}
+
+flex_status flex_static_deflection(const flex_ws *ws, const double **q)
+{
+    if (!ws || !q) return FLEX_EINVAL;
+    if (!ws->have_result) return FLEX_ESTATE;
+    *q = ws->qstat;
+    return FLEX_OK;
 }
 
 const double *flex_mass_matrix(const flex_ws *ws) { return has(ws) ? ws->mass : NULL; }

@@ -1,8 +1,9 @@
 /* model_impl.h: the model's private layout, shared by its sources: the arm (arm.c reads it),
  * the workspace (ws.c allocates it) and the internal steps of an evaluation, one file each:
- * chain.c (frames), assemble.c (M, K), blocks.c (uncoupled blocks), reduce.c (condensation and
- * eigenproblem on plain matrices), family.c (mode families), sens.c (sensitivities), eval.c
- * (the evaluation and its results). Not part of the public interface. */
+ * chain.c (frames, rotation vectors), assemble.c (M, K), static.c (the static equilibrium under
+ * gravity), blocks.c (uncoupled blocks), reduce.c (condensation and eigenproblem on plain
+ * matrices), family.c (mode families), sens.c (sensitivities), eval.c (the evaluation and its
+ * results). Not part of the public interface. */
 #ifndef FLEX_MODEL_IMPL_H
 #define FLEX_MODEL_IMPL_H
 
@@ -77,6 +78,7 @@ struct flex_arm_s {
     char body_name[FLEX_MAX_BODIES][FLEX_NAMELEN];
     flex_value omega, gravity;
     int omega_line, gravity_line;       /* lines of the statements (0: not given) */
+    flex_gravity_pose gravity_pose;     /* where gravity is linearized (gravity ... linearize=) */
     char source[4096];                  /* name of the description, for messages */
     char errmsg[FLEX_ERRLEN];
 };
@@ -117,12 +119,22 @@ static inline int flex_input_coord(const flex_arm *arm, const double *pv, int j)
 
 /* ---------------------------------------------------------------- the chain (chain.c) */
 
-/* Frames along the chain at angles theta and parameter values pv, with the link-end
- * deflections q (NULL: none; flexible transform of docs/model.md). Any output may be NULL:
- * per coordinate its world axis or direction u[3 n] and pivot o[3 n]; per body its position
+/* Frames along the chain at angles theta and parameter values pv, displaced by q (NULL: the
+ * undeflected pose): the link side of a joint turns by q[its coordinate] beyond theta, a link
+ * end shifts by (0, vy, vz) and turns by the exact rotation expm([phi]x) (docs/model.md,
+ * "Gravity"). Any output may be NULL: per coordinate its world axis or direction u[3 n] and
+ * pivot o[3 n] at that pose (for an end rotation the axis is the frame's rotation through the
+ * left Jacobian of expm, so that Jv = u x (p - o), Jw = u stay exact); per body its position
  * bpos[3 nb] and orientation brot[9 nb] (axes as columns). */
 void flex_chain_walk(const flex_arm *arm, const double *pv, const double *theta, const double *q,
                      double *u, double *o, double *bpos, double *brot);
+
+/* Rotation vectors (chain.c): with th = |phi|, expm([phi]x) = I + a [phi]x + b [phi]x^2 and the
+ * left Jacobian (d expm / d phi_k = [J e_k]x expm) J = I + b [phi]x + c [phi]x^2; db and dc are
+ * b'(th) / th and c'(th) / th, for the derivative of J. Any output but the first may be NULL. */
+void flex_rotvec_coefficients(double th, double *a, double *b, double *c, double *db, double *dc);
+void flex_rotvec_exp(const double phi[3], double r[9]);
+void flex_rotvec_jacobian(const double phi[3], double jl[9]);
 
 /* ---------------------------------------------------------------- the workspace (ws.c) */
 
@@ -136,6 +148,16 @@ struct flex_ws_s {
     char *locked;              /* per coordinate, at the last evaluation: 0 active, LOCK_HELD held
                                   by a lock, LOCK_TIED a rotor tied to its rigid gear's link side */
     int have_result;           /* the last evaluation succeeded */
+    int equilibrium;           /* the last evaluation linearized at the static equilibrium */
+
+    /* the static equilibrium under gravity (static.c) */
+    double *qstat;             /* n: static deflection q* (0 when not solved) */
+    double *qwalk;             /* n: the displacement the frames below were walked at */
+    double *qnext, *qtrial;    /* n: continuation's next point, the line search's trial point */
+    double *sgrad, *sstep;     /* n: Newton's gradient (all coordinates), step (free ones) */
+    double *kel, *sfac;        /* n x n: elastic stiffness; Cholesky factor of the free block */
+    int *sfree;                /* the coordinates free in the static solve */
+    int nsfree;
 
     /* kinematics at the configuration */
     double *u, *o;             /* per coordinate: world axis or direction (3), pivot point (3) */
@@ -168,13 +190,38 @@ enum { LOCK_HELD = 1, LOCK_TIED = 2 };
 
 /* ---------------------------------------------------------------- evaluation steps */
 
+/* Frames and Jacobians of ws at displacement ws->qwalk (the undeflected pose, q = NULL, when
+ * ws->equilibrium is off, so that evaluations without gravity walk exactly as they always did). */
+void flex_walk(flex_ws *ws, const double *pv);
 /* Jacobians of every body at the frames in ws (u, o, bpos). */
 void flex_body_jacobians(flex_ws *ws);
 /* M = sum rotor J e e^T + sum_b m Jv^T Jv + Jw^T (R I R^T) Jw, with parameter values pv (a
  * rotor tied to a rigid gear puts its inertia on the link side). */
 void flex_assemble_mass(const flex_ws *ws, const double *pv, double *mm);
-/* K: elastic blocks of each link, gear springs, gravity Hessian, with parameter values pv. */
+/* The elastic stiffness: cantilever blocks of each link and compliant gear springs. */
+void flex_assemble_elastic(const flex_ws *ws, const double *pv, double *kk);
+/* K: the elastic stiffness plus the gravity Hessian at the frames in ws: exact (static.c) when
+ * ws->equilibrium is on, else that of the undeflected pose with the linear end rotation. */
 void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk);
+
+/* ---------------------------------------------------------------- static equilibrium (static.c) */
+
+/* Adds to grad (n, may be NULL) and hess (n x n, may be NULL) the gradient and Hessian of the
+ * gravity potential g sum_b m_b z_b (g given: the continuation scales it) at the frames in ws
+ * (walked at ws->qwalk), with exact rotations of the link ends. */
+void flex_gravity_derivatives(const flex_ws *ws, const double *pv, double g, double *grad, double *hess);
+/* The coordinates free in the static solve (deflections, link sides of compliant gears) into
+ * ws->sfree. */
+void flex_static_coords(flex_ws *ws, const double *pv);
+/* Solve grad V = 0 for ws->qstat under gravity with the rotors held (Newton from the undeflected
+ * pose, continuation in g when that fails); FLEX_EBUCKLED when the equilibrium followed from
+ * g = 0 stops being stable. Leaves ws->qwalk = ws->qstat with the frames walked there. */
+flex_status flex_static_solve(flex_ws *ws, const double *pv);
+/* Cholesky factor of the free block of the n x n symmetric a into ws->sfac; 0 when it is
+ * positive definite. */
+int flex_static_factor(flex_ws *ws, const double *a);
+/* x (length nsfree, in place) <- (free block)^-1 x with the factor of flex_static_factor. */
+void flex_static_solve_factored(const flex_ws *ws, double *x);
 /* Group the active coordinates into blocks that M and K do not couple. */
 void flex_split_blocks(flex_ws *ws);
 

@@ -1,6 +1,6 @@
 /* ws.c: the evaluation workspace: one table of the arrays an evaluation uses and their sizes
  * (in coordinates n and bodies nb), carved out of one allocation per element type, so that an
- * evaluation never allocates; locks. */
+ * evaluation (the static solve under gravity included) never allocates; locks. */
 #include "model_impl.h"
 
 #include <stddef.h>
@@ -26,10 +26,12 @@ static const ws_array doubles[] = {
     ARR(bm, 1, 0, 0, 0, 0), ARR(bk, 1, 0, 0, 0, 0), ARR(bvec, 1, 0, 0, 0, 0), ARR(bmap, 1, 0, 0, 0, 0),
     ARR(bma, 1, 0, 0, 0, 0), ARR(bkc, 1, 0, 0, 0, 0), ARR(blam, 0, 1, 0, 0, 0),
     ARR(dm, 1, 0, 0, 0, 0), ARR(dk, 1, 0, 0, 0, 0),
+    ARR(qstat, 0, 1, 0, 0, 0), ARR(qwalk, 0, 1, 0, 0, 0), ARR(qnext, 0, 1, 0, 0, 0), ARR(qtrial, 0, 1, 0, 0, 0),
+    ARR(sgrad, 0, 1, 0, 0, 0), ARR(sstep, 0, 1, 0, 0, 0), ARR(kel, 1, 0, 0, 0, 0), ARR(sfac, 1, 0, 0, 0, 0),
 };
 static const ws_array ints[] = {
     ARR(block_of, 0, 1, 0, 0, 0), ARR(block_start, 0, 1, 0, 0, 1), ARR(block_coord, 0, 1, 0, 0, 0),
-    ARR(order, 0, 1, 0, 0, 0), ARR(bcls, 0, 1, 0, 0, 0),
+    ARR(order, 0, 1, 0, 0, 0), ARR(bcls, 0, 1, 0, 0, 0), ARR(sfree, 0, 1, 0, 0, 0),
 };
 #undef ARR
 

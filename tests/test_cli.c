@@ -371,7 +371,17 @@ struct freq_case {
     const char *config;    /* expected config column, NULL: do not check */
     unsigned flags;        /* STD_HEADER ... */
     struct expect e;
+    int undeflected;       /* run with --arm LEGACY_ARM (gravity linearize=undeflected) */
 };
+
+/* The reference arm with the legacy linearization of gravity at the undeflected pose. */
+static const char LEGACY_ARM[] =
+    "param j1 0.01342\nparam j2 0.03728\nparam j3 0.01342\nparam m 0.3846\nparam l 1.0\n"
+    "param k 1.0\nparam kt 0.75\nparam jtip 0\nparam kt3 1\nparam g 0\nparam omega 7.631\n"
+    "omega omega\ngravity g linearize=undeflected\n"
+    "joint th1 axis=z inertia=j1\nrigid z=1\njoint th2 axis=y offset=-90 inertia=j2\n"
+    "flex 2 length=l kb=k kt=kt\nbody elbow mass=m\njoint th3 axis=y inertia=j3\n"
+    "flex 3 length=1 kb=1 kt=kt3\nbody tip mass=1 iyy=jtip izz=jtip\n";
 
 /* Data runs ask for CSV explicitly; whether CSV is also the default is a test of its own. */
 static const char *const AS_CSV[] = {"--format", "csv", NULL};
@@ -380,7 +390,19 @@ static void run_freq_case(const struct freq_case *fc)
 {
     struct run r;
     struct modes ms;
-    run_lists(&r, fc->args, AS_CSV);
+    char legacy[4096];
+    const char *args[24];
+    size_t na = 0;
+    if (fc->undeflected) {
+        tmp_text(legacy, sizeof legacy, "legacy-gravity.arm", LEGACY_ARM);
+        args[na++] = fc->args[0];
+        args[na++] = "--arm";
+        args[na++] = legacy;
+    }
+    for (size_t i = fc->undeflected ? 1 : 0; fc->args[i]; i++)
+        args[na++] = fc->args[i];
+    args[na] = NULL;
+    run_lists(&r, args, AS_CSV);
     if (expect_ok(&r, fc->name) && parse_modes(&r, &ms, fc->flags)) {
         CHECK(&r, block_end(&ms, 0) == ms.n, "%s: rows of more than one configuration", fc->name);
         for (size_t i = 0; fc->config && i < ms.n; i++)
@@ -447,21 +469,39 @@ static const struct freq_case notes_extras[] = {
      .config = "at", .flags = STD_HEADER,
      .e = {.th = {0, 60, 60}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 6,
            .flex = JTIP_LOCKED, .rel = 1e-4}},
-    {.name = "notes 8: --set g=0.3 --lock 2,3 at 0,56.27,62.20",
+    /* the legacy linearization at the undeflected pose, with the numbers it always gave */
+    {.name = "legacy gravity: --set g=0.3 --lock 2,3 at 0,56.27,62.20",
      .args = {"freq", "--at", "0,56.27,62.20", "--set", "g=0.3", "--lock", "2,3", NULL},
      .config = "at", .flags = STD_HEADER,
      .e = {.th = {0, 56.27, 62.20}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 4,
-           .flex = {R(0.6983), T(2.9799), R(3.0590), T(12.7666)}, .rel = 1e-4}},
-    {.name = "notes 8: --set g=0.3 --lock 2,3 at 0,90,0",
+           .flex = {R(0.6983), T(2.9799), R(3.0590), T(12.7666)}, .rel = 1e-4}, .undeflected = 1},
+    {.name = "legacy gravity: --set g=0.3 --lock 2,3 at 0,90,0",
      .args = {"freq", "--at", "0,90,0", "--set", "g=0.3", "--lock", "2,3", NULL},
      .config = "at", .flags = STD_HEADER,
      .e = {.th = {0, 90, 0}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 4,
-           .flex = {R(0.6011), T(3.9387), R(6.0837), T(16.6106)}, .rel = 1e-4}},
-    {.name = "notes 8, lock given as 3,2 and --set twice",
+           .flex = {R(0.6011), T(3.9387), R(6.0837), T(16.6106)}, .rel = 1e-4}, .undeflected = 1},
+    {.name = "legacy gravity, lock given as 3,2 and --set twice",
      .args = {"freq", "--set", "g=0.1", "--at", "0,90,0", "--set", "g=0.3", "--lock", "3,2", NULL},
      .config = "at", .flags = STD_HEADER,
      .e = {.th = {0, 90, 0}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 4,
-           .flex = {R(0.6011), T(3.9387), R(6.0837), T(16.6106)}, .rel = 1e-4}},
+           .flex = {R(0.6011), T(3.9387), R(6.0837), T(16.6106)}, .rel = 1e-4}, .undeflected = 1},
+    /* notes 8: linearized at the static equilibrium (the default); the sag gives the tip's motion
+     * along link 3 inertia, one very high mode more */
+    {.name = "notes 8: --set g=0.3 --lock 2,3 at 0,56.27,62.20",
+     .args = {"freq", "--at", "0,56.27,62.20", "--set", "g=0.3", "--lock", "2,3", NULL},
+     .config = "at", .flags = STD_HEADER,
+     .e = {.th = {0, 56.27, 62.20}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 5,
+           .flex = {R(0.8660), T(2.6009), R(2.6126), T(14.2217), R(71.7993)}, .rel = 1e-4}},
+    {.name = "notes 8: --set g=0.3 --lock 2,3 at 0,90,0",
+     .args = {"freq", "--at", "0,90,0", "--set", "g=0.3", "--lock", "2,3", NULL},
+     .config = "at", .flags = STD_HEADER,
+     .e = {.th = {0, 90, 0}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 5,
+           .flex = {R(0.6723), T(3.7542), R(4.9123), T(16.5301), R(35.1636)}, .rel = 1e-4}},
+    {.name = "notes 8, lock given as 3,2 and --set twice",
+     .args = {"freq", "--set", "g=0.1", "--at", "0,90,0", "--set", "g=0.3", "--lock", "3,2", NULL},
+     .config = "at", .flags = STD_HEADER,
+     .e = {.th = {0, 90, 0}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 5,
+           .flex = {R(0.6723), T(3.7542), R(4.9123), T(16.5301), R(35.1636)}, .rel = 1e-4}},
 };
 
 /* ------------------------------------------------------------------------------------------
@@ -506,30 +546,39 @@ static void test_freq_tip_inertia_gravity(void **state)
         run_freq_case(&notes_extras[i]);
 
     /* Free shoulder, arm held up: an inverted pendulum, so at least one unstable mode,
-     * printed as minus its growth rate; joint 1 stays a rigid mode (gravity is along its axis). */
+     * printed as minus its growth rate; joint 1 stays a rigid mode (gravity is along its axis).
+     * Linearized at the undeflected pose (legacy) 7 modes, at the equilibrium 8. */
     struct run r;
     struct modes ms;
-    const char *what = "g=0.3 unlocked at 0,60,60";
-    flexid(&r, "freq", "--at", "0,60,60", "--set", "g=0.3", "--format", "csv", NULL);
-    if (expect_ok(&r, what) && parse_modes(&r, &ms, STD_HEADER)) {
-        size_t neg = 0, zero = 0, zero_t = 0;
-        for (size_t i = 0; i < ms.n; i++) {
-            neg += ms.m[i].freq < 0;
-            zero += ms.m[i].freq == 0;
-            zero_t += ms.m[i].freq == 0 && ms.m[i].family == 't';
+    char legacy[4096];
+    tmp_text(legacy, sizeof legacy, "legacy-gravity.arm", LEGACY_ARM);
+    for (int pose = 0; pose < 2; pose++) {
+        const char *what = pose ? "g=0.3 unlocked at 0,60,60, equilibrium" : "g=0.3 unlocked at 0,60,60, legacy";
+        size_t want = pose ? 8 : 7;
+        if (pose)
+            flexid(&r, "freq", "--at", "0,60,60", "--set", "g=0.3", "--format", "csv", NULL);
+        else
+            flexid(&r, "freq", "--arm", legacy, "--at", "0,60,60", "--set", "g=0.3", "--format", "csv", NULL);
+        if (expect_ok(&r, what) && parse_modes(&r, &ms, STD_HEADER)) {
+            size_t neg = 0, zero = 0, zero_t = 0;
+            for (size_t i = 0; i < ms.n; i++) {
+                neg += ms.m[i].freq < 0;
+                zero += ms.m[i].freq == 0;
+                zero_t += ms.m[i].freq == 0 && ms.m[i].family == 't';
+            }
+            CHECK(&r, ms.n == want, "%s: %zu modes, want %zu", what, ms.n, want);
+            CHECK(&r, neg >= 1, "%s: no negative (unstable) frequency", what);
+            CHECK(&r, zero == 1 && zero_t == 1, "%s: %zu zero modes (%zu t), want one t (joint 1)",
+                  what, zero, zero_t);
+            qsort(ms.m, ms.n, sizeof *ms.m, by_mode);
+            for (size_t i = 0; i < ms.n; i++)
+                if (!CHECK(&r, ms.m[i].mode == (long)i + 1 && (i == 0 || ms.m[i].freq >= ms.m[i - 1].freq),
+                           "%s: modes not numbered 1..n in ascending frequency", what))
+                    break;
+            modes_free(&ms);
         }
-        CHECK(&r, ms.n == 7, "%s: %zu modes, want 7", what, ms.n);
-        CHECK(&r, neg >= 1, "%s: no negative (unstable) frequency", what);
-        CHECK(&r, zero == 1 && zero_t == 1, "%s: %zu zero modes (%zu t), want one t (joint 1)",
-              what, zero, zero_t);
-        qsort(ms.m, ms.n, sizeof *ms.m, by_mode);
-        for (size_t i = 0; i < ms.n; i++)
-            if (!CHECK(&r, ms.m[i].mode == (long)i + 1 && (i == 0 || ms.m[i].freq >= ms.m[i - 1].freq),
-                       "%s: modes not numbered 1..n in ascending frequency", what))
-                break;
-        modes_free(&ms);
+        run_free(&r);
     }
-    run_free(&r);
     end_test();
 }
 

@@ -476,19 +476,22 @@ static void test_output_rows(void **state)
                 if (name[0] == 't' && name[1] == 'h' && name[2] >= '1' && name[2] <= '9' &&
                     name[3] == '\0')
                     joint = name[2] - '0';
+                /* about the pose of the linearization: under gravity the static deflection */
                 double pp[3], pm[3], rot[9];
                 double th[FLEX_MAX_JOINTS], q[NMAX];
+                const double *qs;
+                REQUIRE_OK(flex_static_deflection(s.ws, &qs), flex_ws_errmsg(s.ws));
                 memcpy(th, s.theta, sizeof th);
-                memset(q, 0, sizeof q);
+                memcpy(q, qs, (size_t)s.nc * sizeof *q);
                 if (joint)
                     th[joint - 1] += h;
                 else
-                    q[k] = h;
+                    q[k] = qs[k] + h;
                 REQUIRE_OK(flex_body_pose(s.arm, th, q, b, pp, rot), flex_arm_errmsg(s.arm));
                 if (joint)
                     th[joint - 1] -= 2 * h;
                 else
-                    q[k] = -h;
+                    q[k] = qs[k] - h;
                 REQUIRE_OK(flex_body_pose(s.arm, th, q, b, pm, rot), flex_arm_errmsg(s.arm));
                 for (int a = 0; a < 3; a++)
                     dpos[k][a] = (pp[a] - pm[a]) / (2 * h);

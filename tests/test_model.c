@@ -3,7 +3,9 @@
  *
  * Each test reaches the answer by a route of its own:
  *  - reference_structure: the coordinate and parameter names of notes 2 and arm-format.md.
- *  - notes_table, tip_inertia_and_locks, gravity_examples: the validated numbers of notes 5, 6, 8.
+ *  - notes_table, tip_inertia_and_locks: the validated numbers of notes 5, 6; gravity_examples
+ *    the numbers of the legacy linearization at the undeflected pose (gravity linearize=
+ *    undeflected; the static equilibrium, the default, is tested in test_gravity.c).
  *  - gravity_pendulum: a compound pendulum, w^2 = g m r sin(a) / (J + m r^2), signed.
  *  - paper_closed_forms: the paper's normalized 7x7 M-bar and K-bar (eqs 26-28 with the notes'
  *    corrections) built here, solved with LAPACKE_dsygv, against the library's eigenvalues.
@@ -457,12 +459,13 @@ static const notes_example notes_gravity[] = {
     {90, 0, 0, 0.3, 0x6, 1, 1, 4, {0.6011, 3.9387, 6.0837, 16.6106}, "rtrt"},
 };
 
-static void run_notes_examples(const notes_example *ex, size_t n)
+static void run_notes_examples(const notes_example *ex, size_t n, flex_gravity_pose pose)
 {
     for (size_t i = 0; i < n; i++) {
-        set_ctx("th2=%g th3=%g jtip=%g g=%g lock=0x%x", ex[i].th2, ex[i].th3, ex[i].jtip,
-                ex[i].g, ex[i].lock);
+        set_ctx("th2=%g th3=%g jtip=%g g=%g lock=0x%x pose %d", ex[i].th2, ex[i].th3, ex[i].jtip,
+                ex[i].g, ex[i].lock, (int)pose);
         flex_arm *arm = REFERENCE_ARM();
+        CHECK_STATUS(FLEX_OK, flex_arm_set_gravity_pose(arm, pose), flex_arm_errmsg(arm));
         SET_PARAM(arm, "jtip", ex[i].jtip);
         SET_PARAM(arm, "g", ex[i].g);
         flex_ws *ws = WS_NEW(arm);
@@ -478,24 +481,27 @@ static void run_notes_examples(const notes_example *ex, size_t n)
 static void test_notes_table(void **state)
 {
     (void)state;
-    run_notes_examples(notes_table, sizeof notes_table / sizeof notes_table[0]);
+    run_notes_examples(notes_table, sizeof notes_table / sizeof notes_table[0], FLEX_POSE_EQUILIBRIUM);
 }
 
 static void test_tip_inertia_and_locks(void **state)
 {
     (void)state;
-    run_notes_examples(notes_tip, sizeof notes_tip / sizeof notes_tip[0]);
+    run_notes_examples(notes_tip, sizeof notes_tip / sizeof notes_tip[0], FLEX_POSE_EQUILIBRIUM);
 }
 
+/* The legacy linearization (the gravity Hessian of the undeflected pose, which is no equilibrium):
+ * kept as a named option, with the numbers it always gave. */
 static void test_gravity_examples(void **state)
 {
     (void)state;
-    run_notes_examples(notes_gravity, sizeof notes_gravity / sizeof notes_gravity[0]);
+    run_notes_examples(notes_gravity, sizeof notes_gravity / sizeof notes_gravity[0], FLEX_POSE_UNDEFLECTED);
 
     /* Held up near the vertical with th2 and th3 free, the arm is an inverted pendulum: an
      * eigenvalue below zero is reported as a negative frequency, -sqrt(-lambda). */
     set_ctx("reference, g=0.3, th2=20 th3=10, free");
     flex_arm *arm = REFERENCE_ARM();
+    CHECK_STATUS(FLEX_OK, flex_arm_set_gravity_pose(arm, FLEX_POSE_UNDEFLECTED), flex_arm_errmsg(arm));
     SET_PARAM(arm, "g", 0.3);
     flex_ws *ws = WS_NEW(arm);
     double th[3] = {0.0, deg(20), deg(10)};
@@ -1116,11 +1122,27 @@ static void pose_at(const char *file, int line, const flex_arm *arm, const doubl
 #define POSE(arm, theta, q, b, pos, rot) \
     pose_at(__FILE__, __LINE__, (arm), (theta), (q), (b), (pos), (rot))
 
-/* Central differences of the pose along coordinate i (a joint angle or a deflection). */
-static void pose_difference(const flex_arm *arm, const int *kind, const double *theta, int i,
-                            int b, double dpos[3], double drot[9])
+/* The pose the last evaluation linearized at: the link angles theta + q* (a compliant gear's
+ * link side sags under gravity) and the deflections q* (zero without gravity). */
+static void linearization_pose(const flex_arm *arm, const flex_ws *ws, const int *kind,
+                               const double *theta, double *th_eff, double *q)
 {
-    int nj = flex_arm_njoints(arm);
+    const double *qs = NULL;
+    CHECK_TRUE(flex_static_deflection(ws, &qs) == FLEX_OK);
+    memcpy(th_eff, theta, sizeof(double) * (size_t)flex_arm_njoints(arm));
+    for (int i = 0; i < flex_arm_ncoords(arm); i++) {
+        q[i] = qs[i];
+        if (kind[i] > 0)
+            th_eff[kind[i] - 1] += qs[i];
+    }
+}
+
+/* Central differences of the pose along coordinate i (a joint angle or a deflection) about the
+ * pose (theta, q0). */
+static void pose_difference(const flex_arm *arm, const int *kind, const double *theta,
+                            const double *q0, int i, int b, double dpos[3], double drot[9])
+{
+    int nj = flex_arm_njoints(arm), n = flex_arm_ncoords(arm);
     double pp[3], rp[9], pm[3], rm[9], h;
     if (kind[i] > 0) {
         double tp[FLEX_MAX_JOINTS], tm[FLEX_MAX_JOINTS];
@@ -1129,14 +1151,15 @@ static void pose_difference(const flex_arm *arm, const int *kind, const double *
         memcpy(tm, theta, sizeof(double) * (size_t)nj);
         tp[kind[i] - 1] += h;
         tm[kind[i] - 1] -= h;
-        POSE(arm, tp, NULL, b, pp, rp);
-        POSE(arm, tm, NULL, b, pm, rm);
+        POSE(arm, tp, q0, b, pp, rp);
+        POSE(arm, tm, q0, b, pm, rm);
     } else {
-        double q[NMAX] = {0};
+        double q[NMAX];
+        memcpy(q, q0, sizeof(double) * (size_t)n);
         h = 1e-6;
-        q[i] = h;
+        q[i] = q0[i] + h;
         POSE(arm, theta, q, b, pp, rp);
-        q[i] = -h;
+        q[i] = q0[i] - h;
         POSE(arm, theta, q, b, pm, rm);
     }
     for (int a = 0; a < 3; a++)
@@ -1150,13 +1173,16 @@ static void check_jacobians(const flex_arm *arm, flex_ws *ws, const double *thet
     int n = flex_arm_ncoords(arm), kind[NMAX];
     classify_coords(arm, kind);
     EVAL(ws, theta, 0);
+    /* under gravity the Jacobians are those of the sagged pose */
+    double th_eff[FLEX_MAX_JOINTS], q0[NMAX];
+    linearization_pose(arm, ws, kind, theta, th_eff, q0);
     char base_ctx[sizeof g_ctx];
     memcpy(base_ctx, g_ctx, sizeof g_ctx);
     for (int b = 0; b < flex_arm_nbodies(arm); b++) {
         double jv[3 * NMAX], jw[3 * NMAX], p0[3], r0[9];
         flex_status st = flex_body_jacobian(ws, b, jv, jw);
         CHECK_STATUS(FLEX_OK, st, flex_ws_errmsg(ws));
-        POSE(arm, theta, NULL, b, p0, r0);
+        POSE(arm, th_eff, q0, b, p0, r0);
         for (int i = 0; i < n; i++) {
             set_ctx("%s, body %s, coordinate %s", base_ctx, flex_arm_body_name(arm, b),
                     flex_arm_coord_name(arm, i));
@@ -1168,7 +1194,7 @@ static void check_jacobians(const flex_arm *arm, flex_ws *ws, const double *thet
                 continue;
             }
             double dp[3], dr[9], s[9];
-            pose_difference(arm, kind, theta, i, b, dp, dr);
+            pose_difference(arm, kind, th_eff, q0, i, b, dp, dr);
             for (int a = 0; a < 3; a++)
                 CHECK_ABS(dp[a], jv[a + 3 * i], 1e-7 * (1.0 + fabs(dp[a])));
             /* [w]x = dR/dq R^T */
@@ -1222,10 +1248,14 @@ typedef struct {
 static void check_mass_from_jacobians(const flex_arm *arm, flex_ws *ws, const double *rotor,
                                       const body_inertia *bodies, int nb, const double *theta)
 {
-    int n = flex_arm_ncoords(arm);
+    int n = flex_arm_ncoords(arm), kind[NMAX];
     double m[NMAX * NMAX] = {0};
     EVAL(ws, theta, 0);
     CHECK_INT(nb, flex_arm_nbodies(arm));
+    /* under gravity M is that of the sagged pose */
+    double th_eff[FLEX_MAX_JOINTS], q0[NMAX];
+    classify_coords(arm, kind);
+    linearization_pose(arm, ws, kind, theta, th_eff, q0);
     for (int j = 1; j <= flex_arm_njoints(arm); j++) {
         int c = flex_arm_joint_input(arm, j);
         m[c + n * c] += rotor[j - 1];
@@ -1236,7 +1266,7 @@ static void check_mass_from_jacobians(const flex_arm *arm, flex_ws *ws, const do
         double jv[3 * NMAX], jw[3 * NMAX], pos[3], rot[9], ib[9];
         flex_status st = flex_body_jacobian(ws, b, jv, jw);
         CHECK_STATUS(FLEX_OK, st, flex_ws_errmsg(ws));
-        POSE(arm, theta, NULL, b, pos, rot);
+        POSE(arm, th_eff, q0, b, pos, rot);
         double d[3] = {bodies[k].ixx, bodies[k].iyy, bodies[k].izz};
         for (int r = 0; r < 3; r++)
             for (int c = 0; c < 3; c++) {
@@ -1709,6 +1739,8 @@ static const bad_text bad_texts[] = {
     {HEAD TAIL_OK, 3, FLEX_ESYNTAX, FLEX_ESYNTAX},
     {HEAD "joint j_rotor axis=z inertia=a\njoint j axis=y gear=5\nbody b mass=1\n", 5, FLEX_ESYNTAX,
      FLEX_ESYNTAX},
+    {HEAD "joint t axis=z inertia=a\nbody b mass=inf\n", 5, FLEX_EVALUE, FLEX_EVALUE},
+    {HEAD "joint t axis=z inertia=a gear=-inf\nbody b mass=1\n", 4, FLEX_ESYNTAX, FLEX_ESYNTAX},
 };
 
 static void check_bad_text(const char *text, int line, flex_status st1, flex_status st2)

@@ -1,6 +1,7 @@
 /* flex.h: forward model of a lumped flexible serial arm (massless flexible links, lumped
- * bodies, rotor inertias), linearized about a configuration: M q'' + K q = B tau, condensed to
- * the coordinates that carry inertia, and its modes (docs/model.md).
+ * bodies, rotor inertias), linearized about a configuration (under gravity, about its static
+ * equilibrium there): M q'' + K q = B tau, condensed to the coordinates that carry inertia, and
+ * its modes (docs/model.md).
  *
  * Conventions, said once:
  * - Angles in radians; matrices column-major (LAPACK order), element (i,j) of an n-row matrix
@@ -49,7 +50,10 @@ typedef enum {
     FLEX_ELAPACK = -6,    /* a linear-algebra routine failed (message names it) */
     FLEX_ELOCK = -7,      /* lock names a joint the arm does not have */
     FLEX_ELIMIT = -8,     /* arm exceeds FLEX_MAX_COORDS, _BODIES or _JOINTS */
-    FLEX_ESTATE = -9      /* no such result yet: evaluate first, or with FLEX_WANT_SHAPES */
+    FLEX_ESTATE = -9,     /* no such result yet: evaluate first, or with FLEX_WANT_SHAPES */
+    FLEX_EBUCKLED = -10   /* no stable static equilibrium under gravity: followed up from g = 0,
+                             the equilibrium loses stability (past the critical load) or cannot
+                             be continued (the message gives the load reached) */
 } flex_status;
 
 /* A short text for a status (static storage). */
@@ -65,6 +69,16 @@ enum {
 
 /* Mode family: tangential (out of the arm's plane) or radial (in it). */
 typedef enum { FLEX_FAM_T = 't', FLEX_FAM_R = 'r' } flex_family;
+
+/* Where gravity is linearized (docs/model.md, "Gravity"). */
+typedef enum {
+    FLEX_POSE_EQUILIBRIUM = 0,  /* at the static equilibrium under gravity (the default): exact
+                                   end rotations, K = Hessian of V there, M at the sagged pose */
+    FLEX_POSE_UNDEFLECTED = 1   /* legacy: the gravity Hessian of the linear end rotation
+                                   I + [phi]x at the undeflected pose, which is no equilibrium;
+                                   off by 10-19% at the reference example, g = 0.3
+                                   (docs/model.md, "Gravity") */
+} flex_gravity_pose;
 
 /* ---------------------------------------------------------------- arm description */
 
@@ -128,6 +142,13 @@ int flex_arm_body_index(const flex_arm *arm, const char *name);
 int flex_arm_joint_input(const flex_arm *arm, int joint);
 /* rad/s per model frequency unit (the description's `omega`, 1 if not given; 0 for NULL). */
 double flex_arm_omega(const flex_arm *arm);
+/* Gravity along the base frame's -z in model units (the description's `gravity`, 0 if not
+ * given or for NULL). */
+double flex_arm_gravity(const flex_arm *arm);
+/* Where gravity is linearized (the description's `gravity ... linearize=`; the equilibrium for
+ * NULL). Setting it is FLEX_EINVAL for a value that is not a flex_gravity_pose. */
+flex_gravity_pose flex_arm_gravity_pose(const flex_arm *arm);
+flex_status flex_arm_set_gravity_pose(flex_arm *arm, flex_gravity_pose pose);
 /* The parameter `omega` refers to (its index), -1 when it is a literal. */
 int flex_arm_omega_param(const flex_arm *arm);
 
@@ -156,9 +177,13 @@ enum {
     FLEX_WANT_SHAPES = 1   /* mode shapes (reduced and full coordinates), reduced model */
 };
 
-/* Evaluate at joint angles theta[njoints] (radians), zero deflection: kinematics, M and K,
- * condensation, eigenproblem. Results stay in the workspace until the next call; a failed call
- * leaves no results (flex_nmodes 0, every result getter FLEX_ESTATE or NULL). */
+/* Evaluate at joint angles theta[njoints] (radians): kinematics, M and K, condensation,
+ * eigenproblem. Without gravity the arm is linearized at zero deflection. With gravity (and the
+ * default FLEX_POSE_EQUILIBRIUM) it is linearized at its static equilibrium: every rotor held at
+ * its commanded angle, the deflections and the link sides of compliant gears where gravity puts
+ * them (flex_static_deflection); FLEX_EBUCKLED when there is no stable one. Results stay in the
+ * workspace until the next call; a failed call leaves no results (flex_nmodes 0, every result
+ * getter FLEX_ESTATE or NULL). */
 flex_status flex_eval(flex_ws *ws, const double *theta, unsigned want);
 
 /* Frequencies of many configurations in one call (for a controller's table or a script):
@@ -191,6 +216,11 @@ flex_status flex_mode_tshare(const flex_ws *ws, int mode, double *share);
  * pointing into the workspace. FLEX_ESTATE without FLEX_WANT_SHAPES. */
 flex_status flex_mode_shape(const flex_ws *ws, int mode, const double **shape);
 
+/* The static deflection the last evaluation linearized at: q* in full coordinates (length
+ * ncoords; held rotors and rigid joints 0, joint entries relative to theta), pointing into the
+ * workspace; all zero without gravity or with FLEX_POSE_UNDEFLECTED. */
+flex_status flex_static_deflection(const flex_ws *ws, const double **q);
+
 /* Linearized matrices of the last evaluation, full coordinates (ncoords x ncoords, locked
  * coordinates included: their rows and columns are what they would be if free; the rotor of a
  * rigid gear has zero rows, its inertia sits on the link side). NULL when there is no result. */
@@ -208,8 +238,10 @@ const double *flex_reduction_map(const flex_ws *ws);
  * the first-order perturbation of a simple eigenvalue with mass-normalized full shapes, for
  * every mode (rigid modes get 0). dM/dp and dK/dp come from a central difference of the
  * assembly only (no eigensolves), exact up to roundoff for parameters that enter linearly
- * (stiffnesses, masses, inertias, gravity). FLEX_EVALUE for a parameter that is not finite (a
- * rigid gear at +inf: give it a finite value first). The arm is not touched. */
+ * (stiffnesses, masses, inertias, gravity at the undeflected pose). At a static equilibrium they
+ * are total derivatives: the equilibrium moves with p, dq* / dp from K dq* / dp = -d(grad V)/dp
+ * (implicit function theorem). FLEX_EVALUE for a parameter that is not finite (a rigid gear at
+ * +inf: give it a finite value first). The arm is not touched. */
 flex_status flex_eigen_sensitivity(flex_ws *ws, int param, double *dlambda);
 
 /* ---------------------------------------------------------------- frequency response */
@@ -236,7 +268,8 @@ flex_status flex_frf(const flex_ws *ws, const double *c, const double *b, double
 
 /* Position (3) and orientation (3x3 column-major, body axes as columns) of body b in the base
  * frame at angles theta and deflections q[ncoords] (joint entries of q ignored; NULL = none),
- * by the exact product of the chain's transforms. */
+ * by the exact product of the chain's transforms; a link end turns by the exact rotation
+ * expm([phi]x) of its rotation vector (phx, phy, phz). */
 flex_status flex_body_pose(const flex_arm *arm, const double *theta, const double *q, int b,
                            double pos[3], double rot[9]);
 
@@ -244,8 +277,9 @@ flex_status flex_body_pose(const flex_arm *arm, const double *theta, const doubl
 int flex_ws_ncoords(const flex_ws *ws);
 /* Normal of the arm's plane (the second joint's axis, base frame) at the last evaluation. */
 flex_status flex_plane_normal(const flex_ws *ws, double normal[3]);
-/* Position and orientation (columns = body axes) of body b at the last evaluation; either
- * output may be NULL. */
+/* Position and orientation (columns = body axes) of body b at the last evaluation's
+ * linearization point (under gravity the sagged pose at flex_static_deflection); either output
+ * may be NULL. */
 flex_status flex_body_frame(const flex_ws *ws, int b, double pos[3], double rot[9]);
 /* Jacobians of body b at the last evaluation: translational Jv (3 x ncoords) and angular
  * Jw (3 x ncoords), column-major; either may be NULL. */
