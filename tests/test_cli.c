@@ -11,6 +11,7 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -1144,6 +1145,54 @@ static void test_kin(void **state)
     end_test();
 }
 
+/* 6b. kin under gravity: the static deflection of the notes' example, and the sagged poses it
+ * gives (the elbow moves by vz2 along link 2's end frame z, which gravity's sag does not turn);
+ * standing straight up past the critical load it fails with exit status 1. */
+static void test_kin_gravity(void **state)
+{
+    (void)state;
+    struct run r;
+    const char *what = "kin --at 0,56.27,62.20 --set g=0.3";
+    static const struct { const char *name; double v; } defl[] = {
+        {"vz2", -0.2065}, {"phy2", 0.3554}, {"vz3", -0.0658}, {"phy3", 0.0987}};
+    double vz2 = NAN;
+    flexid(&r, "kin", "--at", "0,56.27,62.20", "--set", "g=0.3", NULL);
+    if (expect_ok(&r, what)) {
+        CHECK(&r, strstr(r.out, "static deflection") != NULL, "%s: no static deflection printed", what);
+        for (size_t d = 0; d < sizeof defl / sizeof defl[0]; d++) {
+            char key[16];
+            snprintf(key, sizeof key, "\n  %s ", defl[d].name);
+            const char *p = strstr(r.out, key);
+            double v = NAN;
+            if (p) v = strtod(p + strlen(key), NULL);
+            CHECK(&r, fabs(v - defl[d].v) <= 5e-5, "%s: %s = %g, want %g", what, defl[d].name, v, defl[d].v);
+            if (d == 0) vz2 = v;
+        }
+    }
+    run_free(&r);
+    struct body_pose b0[16], bg[16];
+    size_t n0 = 0, ng = 0;
+    flexid(&r, "kin", "--at", "0,56.27,62.20", "--format", "csv", NULL);
+    if (expect_ok(&r, "kin without gravity")) n0 = parse_kin(&r, "kin without gravity", b0, 16);
+    run_free(&r);
+    flexid(&r, "kin", "--at", "0,56.27,62.20", "--set", "g=0.3", "--format", "csv", NULL);
+    if (expect_ok(&r, what)) ng = parse_kin(&r, what, bg, 16);
+    const struct body_pose *e0 = find_body(b0, n0, "elbow"), *eg = find_body(bg, ng, "elbow");
+    if (CHECK(&r, e0 && eg, "%s: no elbow row", what)) {
+        /* the elbow frame's z axis (columns 9..11) carries the translation vz2 */
+        double want[3] = {e0->v[0] + vz2 * e0->v[9], e0->v[1] + vz2 * e0->v[10], e0->v[2] + vz2 * e0->v[11]};
+        check_vec(&r, what, "sagged elbow position", eg->v, want, 2e-6);
+        check_frame(&r, what, eg);
+    }
+    run_free(&r);
+    flexid(&r, "kin", "--at", "0,0,0", "--set", "g=1", NULL);
+    CHECK(&r, r.status == 1 && strstr(r.err, "buckled"), "kin standing up under g=1: exit %d, stderr \"%s\"", r.status,
+          r.err);
+    run_free(&r);
+    end_test();
+}
+
+
 /* One-link cantilever: joint 1 about z, a flex link along x, a point mass at its end. The tip
  * stiffness of a cantilever with its end rotation free is 3 kb (notes section 2 block,
  * condensed), so a locked joint gives sqrt(3 kby/m) (along y) and sqrt(3 kbz/m) (along z);
@@ -1522,6 +1571,7 @@ int main(void)
         cmocka_unit_test(test_configs_file),
         cmocka_unit_test(test_sweep_crossing),
         cmocka_unit_test(test_kin),
+        cmocka_unit_test(test_kin_gravity),
         cmocka_unit_test(test_arm_cantilever),
         cmocka_unit_test(test_arm_four_joints),
         cmocka_unit_test(test_bad_usage),
