@@ -81,8 +81,8 @@ FUZZ_TARGETS := arm peaks sweep spec cli
 UNIT_TESTS  := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce \
                $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads $(BUILD)/test_gravity
 CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli
-# statistical checks that run hundreds of fits: too slow under valgrind, so not in memcheck
-TRUST_TESTS := $(BUILD)/test_trust
+# statistical checks and campaigns that run many fits: too slow under valgrind, so not in memcheck
+TRUST_TESTS := $(BUILD)/test_trust $(BUILD)/test_campaign
 TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(TRUST_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
 
 .PHONY: all test bench deps deps-ci clean sanitize memcheck limits fuzz fuzzers help install uninstall \

@@ -135,6 +135,7 @@ static char *read_file(const char *path, size_t *len)
     int saved = errno;
     fclose(fp);
     if (bad) { free(buf); errno = saved ? saved : EIO; return NULL; }
+    if (buf) buf[n] = '\0';   /* n < cap: the loop ends on a short read */
     *len = n;
     return buf;
 }
@@ -234,6 +235,21 @@ flex_arm *cli_load_arm_with(const cli_model_opts *o, int nextra, const char *con
 }
 
 flex_arm *cli_load_arm(const cli_model_opts *o) { return cli_load_arm_with(o, 0, NULL, NULL); }
+
+char *cli_arm_text(const cli_model_opts *o)
+{
+    size_t len;
+    if (!o->arm_path) {
+        const char *ref = flex_reference_text();
+        char *t = malloc(strlen(ref) + 1);
+        if (t) memcpy(t, ref, strlen(ref) + 1);
+        else cli_error("out of memory");
+        return t;
+    }
+    char *t = read_file(o->arm_path, &len);
+    if (!t) cli_error("%s: %s", o->arm_path, strerror(errno));
+    return t;
+}
 
 /* ---------------------------------------------------------------- values */
 

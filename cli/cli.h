@@ -63,6 +63,9 @@ int cli_parse(int argc, char **argv, const cli_command *cmd, cli_model_opts *o, 
  * matter otherwise; NULL after a message. */
 flex_arm *cli_load_arm(const cli_model_opts *o);
 flex_arm *cli_load_arm_with(const cli_model_opts *o, int nextra, const char *const *extra, const char *const *where);
+/* The description text of the arm o names (the --arm file, or the reference arm's), for
+ * writing a calibrated copy; NULL after a message. The caller frees it. */
+char *cli_arm_text(const cli_model_opts *o);
 
 /* ---------------------------------------------------------------- values */
 

@@ -80,17 +80,6 @@ typedef struct {
     ident_verdict verdict;
 } model_row;
 
-static const char *verdict_word(ident_verdict v)
-{
-    switch (v) {
-    case IDENT_VERDICT_GOOD: return "good";
-    case IDENT_VERDICT_MISFIT: return "misfit";
-    case IDENT_VERDICT_BASIN: return "another-minimum";
-    case IDENT_VERDICT_UNDETERMINED: break;
-    }
-    return "not-determined";
-}
-
 /* Fit and cross-validate one structure; 0, or an exit status after a message. */
 static int run_model(model_row *row, const char *data_path, const cli_model_opts *m0, const compare_args *a)
 {
@@ -218,7 +207,7 @@ int cmd_compare(int argc, char **argv)
                 print_number("%.6g", r->aicc, 1);
                 putchar(',');
                 print_number("%.6g", r->bic, 1);
-                printf(",%s\n", verdict_word(r->verdict));
+                printf(",%s\n", ident_verdict_name(r->verdict));
             } else printf(",,,,,failed\n");
             continue;
         }
@@ -229,7 +218,7 @@ int cmd_compare(int argc, char **argv)
         printf(" %11d", r->cv_unpaired);
         print_number(" %9.3f", r->aicc, 0);
         print_number(" %9.3f", r->bic, 0);
-        printf("  %s\n", verdict_word(r->verdict));
+        printf("  %s\n", ident_verdict_name(r->verdict));
     }
     if (!m.csv) {   /* what the table says */
         int ba = -1, bb = -1, bc = -1;

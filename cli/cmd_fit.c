@@ -3,6 +3,7 @@
  * before and after per configuration, parameters with standard errors and correlations,
  * singular values of the sensitivity matrix, the diagnosis in words, leave-one-configuration-out
  * prediction; outputs as CSV and a picture. */
+#include "campaign.h"
 #include "cli.h"
 #include "commands.h"
 #include "fit_report.h"
@@ -17,12 +18,14 @@
 #include <unistd.h>
 
 static const char fit_usage[] =
-    "usage: flexid fit DATA.csv | SPEC.fit  [--arm FILE] [--set NAME=VALUE]...\n"
+    "usage: flexid fit DATA.csv | SPEC.fit | --campaign MANIFEST.csv  [--arm FILE] [--set NAME=VALUE]...\n"
     "                  [--free NAME[,NAME...]] [--bound NAME=LOWER:UPPER]... [--starts N]\n"
     "                  [--seed S] [--algo NAME] [--threads N] [--maxeval N] [--unit U]\n"
     "                  [--loss l2|soft_l1|huber|cauchy] [--loss-scale S] [--unpaired-cost C]\n"
     "                  [--cv] [--profile] [--bootstrap N] [--evaluate] [--params-in FILE]\n"
-    "                  [--quiet] [--params-out FILE] [--residuals-out FILE] [--plot FILE]\n"
+    "                  [--visible-db DB] [--clear-db DB] [--missed-cost C] [--prominence DB]\n"
+    "                  [--quiet] [--params-out FILE] [--residuals-out FILE] [--configs-out FILE]\n"
+    "                  [--arm-out FILE] [--plot FILE]\n"
     "\n"
     "Fits the free parameters so that the model's frequencies match measured peaks (CSV\n"
     "config,theta1_deg,theta2_deg,theta3_deg,family,freq[,sigma][,lock][,mode][,unit]; `-` =\n"
@@ -31,6 +34,12 @@ static const char fit_usage[] =
     "unpaired peak costs as much as a 100% residual. A SPEC.fit file (docs/fit-format.md) gives\n"
     "the same settings; options override it. The report starts with a verdict: good fit, misfit\n"
     "beyond the noise, another minimum as good, or parameters not determined.\n"
+    "--campaign MANIFEST.csv finds the peaks of every test's sweep (as `flexid peaks --campaign`)\n"
+    "and fits them in one step; frequencies stay in each sweep's unit, so omega can be freed.\n"
+    "Where a test is known (a campaign, or input and output columns in DATA.csv) a peak pairs only\n"
+    "with a mode that test shows: inside its swept band, outside its excluded ranges, and at most\n"
+    "--visible-db below the test's strongest mode in that input-output response (modal residues);\n"
+    "the report lists the modes a test shows clearly (within --clear-db) that no peak matched.\n"
     "\n"
     "  --free LIST        parameters to fit (default k,kt,m,jtip)\n"
     "  --bound N=LO:HI    bounds (default: [v/20, 20 v] on a log scale for a value v > 0,\n"
@@ -53,10 +62,18 @@ static const char fit_usage[] =
     "  --evaluate         no search: the report and outputs at the initial values (with\n"
     "                     --params-in, a calibration made before judged on these data)\n"
     "  --params-in F      parameter values from a --params-out CSV (before --set)\n"
+    "  --visible-db DB    how far below its test's strongest mode a mode may pair (default 40)\n"
+    "  --clear-db DB      a mode within DB of the strongest is one its test shows clearly: listed\n"
+    "                     when no peak matched it (default 20)\n"
+    "  --missed-cost C    cost of each such missed mode, as of an unpaired peak (default 0)\n"
+    "  --prominence DB    --campaign: peaks at least DB above their surroundings (default 6)\n"
     "  --quiet            no report on stdout (outputs only)\n"
     "  --params-out F     CSV name,value,stderr,initial,lower,upper,ci_low,ci_high\n"
     "  --residuals-out F  CSV config,theta*_deg,family,measured,predicted,model_mode,residual_rel,\n"
     "                     mode_label,z,flag,test,sigma (flag: ignored, unpaired or outlier)\n"
+    "  --configs-out F    CSV per configuration: config,theta*_deg,lock,peaks,paired_before,\n"
+    "                     rms_before,paired,rms,unpaired,missed,flag,cv_rms\n"
+    "  --arm-out F        the calibrated arm as a description file (--arm F gives it back)\n"
     "  --plot F.svg|F.png predicted against measured, and the residuals per configuration,\n"
     "                     before and after the fit\n"
     "\n"
@@ -65,10 +82,12 @@ static const char fit_usage[] =
 
 enum { OPT_FREE = 2300, OPT_BOUND, OPT_STARTS, OPT_SEED, OPT_ALGO, OPT_THREADS, OPT_MAXEVAL,
        OPT_CV, OPT_QUIET, OPT_PARAMS_OUT, OPT_RESID_OUT, OPT_PLOT, OPT_LOSS, OPT_LOSS_SCALE, OPT_UNPAIRED,
-       OPT_PROFILE, OPT_BOOTSTRAP, OPT_EVALUATE };
+       OPT_PROFILE, OPT_BOOTSTRAP, OPT_EVALUATE, OPT_CAMPAIGN, OPT_VISIBLE, OPT_CLEAR, OPT_MISSED, OPT_PROMINENCE,
+       OPT_CONFIGS_OUT, OPT_ARM_OUT };
 
 typedef struct {
-    const char *free_list, *algo, *params_out, *resid_out, *plot;
+    const char *free_list, *algo, *params_out, *resid_out, *plot, *campaign, *configs_out, *arm_out;
+    double visible_db, clear_db, missed_cost, prominence;
     const char *bounds[IDENT_MAX_FREE * 2];
     int nbounds, cv, quiet, threads, profile, evaluate;
     long starts, maxeval, bootstrap;
@@ -151,6 +170,23 @@ static int fit_option(void *ctx, int id, const char *arg)
     case OPT_PROFILE: a->profile = 1; return 0;
     case OPT_EVALUATE: a->evaluate = 1; return 0;
     case OPT_BOOTSTRAP: return cli_parse_long("--bootstrap", arg, 2, 100000, &a->bootstrap);
+    case OPT_CAMPAIGN: a->campaign = arg; return 0;
+    case OPT_CONFIGS_OUT: a->configs_out = arg; return 0;
+    case OPT_ARM_OUT: a->arm_out = arg; return 0;
+    case OPT_VISIBLE:
+    case OPT_CLEAR:
+    case OPT_PROMINENCE: {
+        double db;
+        const char *name = id == OPT_VISIBLE ? "--visible-db" : id == OPT_CLEAR ? "--clear-db" : "--prominence";
+        if (fio_parse_double(arg, &db) || !(db >= 0) || db > 400 || (id == OPT_PROMINENCE && !(db > 0)))
+            return cli_error("%s %s: a number of dB, %s400", name, arg, id == OPT_PROMINENCE ? "above 0, at most " : "0 to ");
+        *(id == OPT_VISIBLE ? &a->visible_db : id == OPT_CLEAR ? &a->clear_db : &a->prominence) = db;
+        return 0;
+    }
+    case OPT_MISSED:
+        if (fio_parse_double(arg, &a->missed_cost) || !(a->missed_cost >= 0))
+            return cli_error("--missed-cost %s: a number >= 0", arg);
+        return 0;
     }
     return EXIT_USAGE;
 }
@@ -205,6 +241,69 @@ static void write_residuals(FILE *fp, const ident_data *d, const ident_residual 
         if (p->sigma > 0) fprintf(fp, "%.6g", fit_shown(p->sigma, p->unit, m, omega));
         fputc('\n', fp);
     }
+}
+
+/* Per configuration: where it stood, how its peaks paired and fitted, before and after, the
+ * modes its test missed, whether it stands out, its held-out residual under --cv. */
+static void write_configs(FILE *fp, const ident_fit *f, const ident_data *d)
+{
+    int nj = ident_data_njoints(d), nm = ident_fit_missed(f, NULL, 0);
+    const ident_residual *before = ident_fit_residuals(f, 0), *after = ident_fit_residuals(f, 1);
+    ident_missed *missed = nm ? malloc((size_t)nm * sizeof *missed) : NULL;
+    if (missed) ident_fit_missed(f, missed, nm);
+    fprintf(fp, "config");
+    fio_angle_header(fp, nj);
+    fprintf(fp, ",lock,peaks,paired_before,rms_before,paired,rms,unpaired,missed,flag,cv_rms\n");
+    for (int c = 0; c < ident_data_nconfigs(d); c++) {
+        ident_config cf;
+        ident_cv_fold fold;
+        ident_data_config(d, c, &cf);
+        int p0, p1, unpaired = 0, nmiss = 0;
+        double rb = fit_config_rms(&cf, before, &p0), ra = fit_config_rms(&cf, after, &p1);
+        for (int k = 0; k < cf.npeaks; k++) unpaired += (after[cf.peak[k]].flags & IDENT_PEAK_UNPAIRED) != 0;
+        for (int i = 0; missed && i < nm; i++) nmiss += missed[i].config == c;
+        char lock[3 * FLEX_MAX_JOINTS + 1];
+        fio_format_locks(cf.locks, nj, lock, sizeof lock);
+        fio_csv_field(fp, cf.id);
+        for (int j = 0; j < nj; j++) fprintf(fp, ",%.10g", cf.deg[j]);
+        fprintf(fp, ",%s,%d,%d,", lock, cf.npeaks, p0);
+        if (isfinite(rb)) fprintf(fp, "%.6g", rb);
+        fprintf(fp, ",%d,", p1);
+        if (isfinite(ra)) fprintf(fp, "%.6g", ra);
+        fprintf(fp, ",%d,%d,%s,", unpaired, nmiss, ident_fit_config_flagged(f, c) ? "stands-out" : "");
+        if (ident_fit_cv_fold(f, c, &fold) == IDENT_OK && isfinite(fold.rms)) fprintf(fp, "%.6g", fold.rms);
+        fputc('\n', fp);
+    }
+    free(missed);
+}
+
+/* The calibrated arm: the description it came from with the fitted values, and a comment
+ * block that says from what and how well. */
+static int write_arm(FILE *fp, const ident_fit *f, const ident_data *d, const cli_model_opts *m)
+{
+    char *text = cli_arm_text(m);
+    if (!text) return -1;
+    ident_fit_summary s;
+    ident_fit_get_summary(f, &s);
+    char comment[4096];
+    int k = snprintf(comment, sizeof comment, "calibrated by flexid %s fit: %s (%d configurations, %d peaks)\n"
+                     "RMS relative residual %.2f%% over %d paired peaks, %d unpaired; verdict: %s\n",
+                     flex_version(), ident_data_source(d), ident_data_nconfigs(d), ident_data_npeaks(d),
+                     100 * s.after.rms, s.after.paired, s.after.unpaired,
+                     ident_verdict_name(ident_fit_verdict(f)));
+    for (int j = 0; j < ident_fit_nfree(f) && k > 0 && k < (int)sizeof comment; j++) {
+        ident_param p;
+        ident_fit_param(f, j, &p);
+        k += snprintf(comment + k, sizeof comment - (size_t)k, "%s = %.8g", p.name, p.value);
+        if (isfinite(p.se) && k < (int)sizeof comment)
+            k += snprintf(comment + k, sizeof comment - (size_t)k, " +- %.3g (SE, %.1f%%)", p.se, 100 * p.rel_se);
+        if (k < (int)sizeof comment) k += snprintf(comment + k, sizeof comment - (size_t)k, "\n");
+    }
+    if (k > 0 && k < (int)sizeof comment) snprintf(comment + k, sizeof comment - (size_t)k, "the description below%s\n",
+                                                   m->arm_path ? ", from that arm file" : ", from the reference arm");
+    int rc = fio_write_arm(fp, text, ident_fit_arm(f), comment) == FIO_OK ? 0 : -1;
+    free(text);
+    return rc;
 }
 
 /* Predicted against measured, and relative residuals by configuration, before and after. */
@@ -296,11 +395,16 @@ int cmd_fit(int argc, char **argv)
         { "loss", required_argument, NULL, OPT_LOSS }, { "loss-scale", required_argument, NULL, OPT_LOSS_SCALE },
         { "unpaired-cost", required_argument, NULL, OPT_UNPAIRED }, { "profile", no_argument, NULL, OPT_PROFILE },
         { "bootstrap", required_argument, NULL, OPT_BOOTSTRAP }, { "evaluate", no_argument, NULL, OPT_EVALUATE },
+        { "campaign", required_argument, NULL, OPT_CAMPAIGN }, { "visible-db", required_argument, NULL, OPT_VISIBLE },
+        { "clear-db", required_argument, NULL, OPT_CLEAR }, { "missed-cost", required_argument, NULL, OPT_MISSED },
+        { "prominence", required_argument, NULL, OPT_PROMINENCE },
+        { "configs-out", required_argument, NULL, OPT_CONFIGS_OUT }, { "arm-out", required_argument, NULL, OPT_ARM_OUT },
         { NULL, 0, NULL, 0 }
     };
     static const cli_command cmd = { "fit", fit_usage, CO_ARM | CO_SET | CO_UNIT, options, fit_option, 0, 1 };
     cli_model_opts m;
-    fit_args a = { .seed = -1, .loss = IDENT_LOSS_L2, .loss_scale = 0.05, .unpaired = NAN };
+    fit_args a = { .seed = -1, .loss = IDENT_LOSS_L2, .loss_scale = 0.05, .unpaired = NAN, .visible_db = 40, .clear_db = 20,
+                   .prominence = 6 };
     int first, pr = cli_parse(argc, argv, &cmd, &m, &a, &first);
     if (pr >= 0) return pr;
     if (a.algo_help) {
@@ -308,13 +412,15 @@ int cmd_fit(int argc, char **argv)
         for (int i = 0; ident_algorithm(i, &help); i++) printf("%-12s %s\n", ident_algorithm(i, NULL), help);
         return fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
     }
-    if (first == argc) return cli_error("fit: give one DATA.csv or SPEC.fit (see flexid fit --help)");
-    const char *input = argv[first];
+    if (a.campaign && first < argc) return cli_error("fit: --campaign reads its sweeps; no DATA.csv or SPEC.fit as well");
+    if (first == argc && !a.campaign) return cli_error("fit: give one DATA.csv or SPEC.fit, or --campaign MANIFEST.csv (see flexid fit --help)");
+    if (a.clear_db > a.visible_db) return cli_error("--clear-db %g above --visible-db %g", a.clear_db, a.visible_db);
+    const char *input = a.campaign ? a.campaign : argv[first];
 
     static fio_spec spec;
     char err[FIO_ERRLEN + 512];
     const char *data_path = input;
-    int spec_given = ends_with(input, ".fit");
+    int spec_given = !a.campaign && ends_with(input, ".fit");
     if (spec_given) {
         if (fio_read_spec(input, &spec, err)) return cli_error("%s", err);
         data_path = spec.data;
@@ -342,10 +448,28 @@ int cmd_fit(int argc, char **argv)
     int rc = EXIT_USAGE;
     ident_data *d = NULL;
     ident_fit *f = NULL;
-    cli_out pout = { 0 }, rout = { 0 };
+    cli_out pout = { 0 }, rout = { 0 }, cout = { 0 }, aout = { 0 };
+    campaign camp;
+    memset(&camp, 0, sizeof camp);
 
-    if (fio_read_peaks(data_path, flex_arm_njoints(arm), m.unit, &d, err)) { cli_error("%s", err); goto done; }
+    if (a.campaign) {
+        if ((rc = campaign_load(&camp, a.campaign, arm, a.prominence))) goto done;
+        rc = EXIT_USAGE;
+        d = camp.data;
+        camp.data = NULL;   /* d is freed below */
+    } else if (fio_read_peaks(data_path, flex_arm_njoints(arm), m.unit, &d, err)) {
+        cli_error("%s", err);
+        goto done;
+    }
+    /* the report in the data's own unit, when every peak has the same one and --unit is not given */
+    if (!m.unit_given && ident_data_npeaks(d) > 0) {
+        ident_unit u = ident_data_peak(d, 0)->unit;
+        int same = 1;
+        for (int k = 1; k < ident_data_npeaks(d) && same; k++) same = ident_data_peak(d, k)->unit == u;
+        if (same) m.unit = u;
+    }
     if (!(f = ident_fit_new(arm, d))) { cli_error("out of memory"); goto done; }
+    if (ident_fit_set_visibility(f, a.visible_db, a.clear_db, a.missed_cost)) { cli_error("%s", ident_fit_errmsg(f)); goto done; }
 
     /* free parameters and their bounds */
     char list[512];
@@ -389,6 +513,8 @@ int cmd_fit(int argc, char **argv)
     /* outputs opened before the work: an unwritable path fails early */
     if (a.params_out && cli_out_open(&pout, a.params_out, err, sizeof err)) { cli_error("%s", err); goto done; }
     if (a.resid_out && cli_out_open(&rout, a.resid_out, err, sizeof err)) { cli_error("%s", err); goto done; }
+    if (a.configs_out && cli_out_open(&cout, a.configs_out, err, sizeof err)) { cli_error("%s", err); goto done; }
+    if (a.arm_out && cli_out_open(&aout, a.arm_out, err, sizeof err)) { cli_error("%s", err); goto done; }
 
     struct sigaction sa = { 0 };
     sa.sa_handler = on_sigint;
@@ -414,12 +540,19 @@ int cmd_fit(int argc, char **argv)
     if (a.plot && plot_fit(a.plot, f, d, &m, err, sizeof err)) rc = cli_error("--plot %s", err);
     if (rc == EXIT_OK && pout.fp) write_params(pout.fp, f);
     if (rc == EXIT_OK && rout.fp) write_residuals(rout.fp, d, ident_fit_residuals(f, 1), &m, omega);
+    if (rc == EXIT_OK && cout.fp) write_configs(cout.fp, f, d);
+    if (rc == EXIT_OK && aout.fp && write_arm(aout.fp, f, d, &m)) rc = EXIT_USAGE;
     if (rc == EXIT_OK && pout.fp && cli_out_commit(&pout, err, sizeof err)) rc = cli_error("%s", err);
     if (rc == EXIT_OK && rout.fp && cli_out_commit(&rout, err, sizeof err)) rc = cli_error("%s", err);
+    if (rc == EXIT_OK && cout.fp && cli_out_commit(&cout, err, sizeof err)) rc = cli_error("%s", err);
+    if (rc == EXIT_OK && aout.fp && cli_out_commit(&aout, err, sizeof err)) rc = cli_error("%s", err);
     if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the report failed");
 done:
     cli_out_abort(&pout);   /* no-ops after a commit */
     cli_out_abort(&rout);
+    cli_out_abort(&cout);
+    cli_out_abort(&aout);
+    campaign_free(&camp);
     ident_fit_free(f);
     ident_data_free(d);
     flex_arm_free(arm);

@@ -7,6 +7,7 @@
 
 #include <math.h>
 #include <nlopt.h>
+#include <stdlib.h>
 #include <string.h>
 
 void fit_mode_label(const ident_residual *r, char buf[8])
@@ -203,7 +204,35 @@ static void print_residual_table(FILE *fp, const ident_data *d, const ident_resi
 }
 
 /* RMS relative residual of the paired peaks of one config; NAN if none. */
-static double config_rms(const ident_config *cf, const ident_residual *res, int *paired)
+int fit_has_tests(const ident_data *d)
+{
+    for (int c = 0; c < ident_data_nconfigs(d); c++)
+        if (ident_data_test(d, c)) return 1;
+    return 0;
+}
+
+/* The modes each test should have shown clearly that no peak matched. */
+static void print_missed(FILE *fp, const ident_fit *f, const ident_data *d, const cli_model_opts *m, double omega)
+{
+    if (!fit_has_tests(d)) return;
+    int n = ident_fit_missed(f, NULL, 0);
+    ident_missed *list = n ? malloc((size_t)n * sizeof *list) : NULL;
+    if (n && !list) return;
+    ident_fit_missed(f, list, n);
+    fprintf(fp, "\nModes the tests show clearly (inside the band, at most %g dB below the test's strongest mode) that "
+                "no peak matched: %d\n", ident_fit_get_clear_db(f), n);
+    if (n) fprintf(fp, "%-12s %5s %5s %14s %9s\n", "test", "mode", "label", cli_unit_label(m), "level");
+    for (int i = 0; i < n; i++) {
+        ident_config cf;
+        ident_data_config(d, list[i].config, &cf);
+        const ident_test *t = ident_data_test(d, list[i].config);
+        fprintf(fp, "%-12s %5d %4c%d %14.4f %6.1f dB\n", cf.id, list[i].mode, list[i].family == FLEX_FAM_T ? 'T' : 'R',
+                list[i].label, fit_shown(list[i].freq, t ? t->unit : IDENT_UNIT_NORM, m, omega), list[i].level_db);
+    }
+    free(list);
+}
+
+double fit_config_rms(const ident_config *cf, const ident_residual *res, int *paired)
 {
     double s = 0;
     *paired = 0;
@@ -307,7 +336,7 @@ static void print_cv(FILE *fp, const ident_fit *f, const ident_data *d)
         ident_fit_cv_fold(f, c, &fold);
         int p0;
         fprintf(fp, "%-12s %5d", cf.id, fold.peaks);
-        print_pct(fp, config_rms(&cf, in_fit, &p0));
+        print_pct(fp, fit_config_rms(&cf, in_fit, &p0));
         print_pct(fp, fold.rms);
         if (fold.failed) fprintf(fp, " %9s\n", "failed");
         else fprintf(fp, " %9d\n", fold.unpaired);
@@ -353,6 +382,9 @@ void fit_print_report(FILE *fp, const ident_fit *f, const ident_data *d, const c
         fprintf(fp, "; algorithm %s, %d start%s, seed %lu; loss %s\n\n", ident_fit_get_algorithm(f), s.starts,
                 s.starts > 1 ? "s" : "", ident_fit_get_seed(f), ident_loss_name(loss));
     else fprintf(fp, "; evaluated at the given values, no search; loss %s\n\n", ident_loss_name(loss));
+    if (fit_has_tests(d))
+        fprintf(fp, "pairing: a peak pairs only with a mode its test shows (inside the swept band, outside the excluded "
+                    "ranges, at most %g dB below the test's strongest mode)\n\n", ident_fit_get_visible_db(f));
     if (s.starts > 0) {   /* --evaluate has one set of values: no before/after */
         fprintf(fp, "Before (initial parameters)\n");
         print_residual_table(fp, d, before, m, omega, 0);
@@ -368,13 +400,14 @@ void fit_print_report(FILE *fp, const ident_fit *f, const ident_data *d, const c
         ident_config cf;
         ident_data_config(d, c, &cf);
         int p0, p1;
-        double b = config_rms(&cf, before, &p0), a = config_rms(&cf, after, &p1);
+        double b = fit_config_rms(&cf, before, &p0), a = fit_config_rms(&cf, after, &p1);
         fprintf(fp, "%-12s %5d %6d", cf.id, cf.npeaks, p0);
         print_pct(fp, b);
         fprintf(fp, " %6d", p1);
         print_pct(fp, a);
         fprintf(fp, "%s\n", ident_fit_config_flagged(f, c) ? "  stands out" : "");
     }
+    print_missed(fp, f, d, m, omega);
     print_goodness(fp, f, &s);
     print_parameters(fp, f, &s);
     const double *corr = ident_fit_correlations(f), *sv = ident_fit_singular_values(f);

@@ -14,6 +14,11 @@ void fit_mode_label(const ident_residual *r, char buf[8]);
 double fit_shown(double f, ident_unit from, const cli_model_opts *m, double omega);
 /* The verdict line ("Verdict: ..."), one line ending in a newline. */
 void fit_print_verdict(FILE *fp, const ident_fit *f);
+/* RMS relative residual of configuration cf's paired peaks (NAN if none), their number into
+ * *paired. */
+double fit_config_rms(const ident_config *cf, const ident_residual *res, int *paired);
+/* Whether some configuration of the data has a test (a campaign, or input/output columns). */
+int fit_has_tests(const ident_data *d);
 /* The whole text report of a finished fit (and of its cross-validation, bootstrap, when run). */
 void fit_print_report(FILE *fp, const ident_fit *f, const ident_data *d, const cli_model_opts *m);
 /* One diagnosis in words (no leading "- ", no newline). */

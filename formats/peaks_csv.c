@@ -62,6 +62,7 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
     int col_config = csvr_column(in, "config"), col_family = csvr_column(in, "family");
     int col_freq = csvr_column(in, "freq"), col_sigma = csvr_column(in, "sigma");
     int col_lock = csvr_column(in, "lock"), col_mode = csvr_column(in, "mode"), col_unit = csvr_column(in, "unit");
+    int col_input = csvr_column(in, "input"), col_output = csvr_column(in, "output");   /* the test: what it can show */
     const char *missing = col_config < 0 ? "config" : col_family < 0 ? "family" : col_freq < 0 ? "freq" : NULL;
     if (csvr_duplicate(in)) { st = bad(in, msg, "column %.60s given twice", csvr_duplicate(in)); goto done; }
     if (missing) { st = bad(in, msg, "missing column %s", missing); goto done; }
@@ -124,10 +125,35 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
                 pk.pin = (int)m;
             }
         }
+        ident_test test = { .unit = pk.unit };
+        int tested = 0;
+        if (col_input >= 0 && col_output >= 0) {
+            char ib[32], *end;
+            fio_trim(csvr_field(in, col_input), ib, sizeof ib);
+            fio_trim(csvr_field(in, col_output), test.output, sizeof test.output);
+            long j = strncmp(ib, "tau", 3) == 0 ? strtol(ib + 3, &end, 10) : 0;
+            if (*ib || test.output[0]) {
+                if (strncmp(ib, "tau", 3) || !ib[3] || *end || j < 1 || j > njoints) {
+                    st = bad(in, msg, "input \"%.40s\": tau1 to tau%d", csvr_field(in, col_input), njoints);
+                    goto done;
+                }
+                if (!test.output[0]) { st = bad(in, msg, "input %s without an output", ib); goto done; }
+                test.input = (int)j;
+                tested = 1;
+            }
+        }
         int c = ident_data_find_config(d, id);
         if (c < 0) {
-            if (ident_data_add_config(d, id, deg, locks, pk.line, &c)) { st = bad(in, msg, "%s", ident_data_errmsg(d)); goto done; }
+            if (ident_data_add_config(d, id, deg, locks, pk.line, &c)
+                || (tested && ident_data_set_test(d, c, &test))) { st = bad(in, msg, "%s", ident_data_errmsg(d)); goto done; }
         } else {
+            const ident_test *ot = ident_data_test(d, c);
+            if ((ot != NULL) != tested || (ot && (ot->input != test.input || strcmp(ot->output, test.output)))) {
+                ident_config oc;
+                ident_data_config(d, c, &oc);
+                st = bad(in, msg, "config %s: input and output conflict with line %d (one test per configuration)", id, oc.line);
+                goto done;
+            }
             ident_config oc;
             ident_data_config(d, c, &oc);
             for (int j = 0; j < njoints; j++)

@@ -78,3 +78,14 @@ ident_verdict ident_fit_verdict(const ident_fit *f)
     }
     return basin ? IDENT_VERDICT_BASIN : misfit ? IDENT_VERDICT_MISFIT : IDENT_VERDICT_GOOD;
 }
+
+const char *ident_verdict_name(ident_verdict v)
+{
+    switch (v) {
+    case IDENT_VERDICT_GOOD: return "good";
+    case IDENT_VERDICT_MISFIT: return "misfit";
+    case IDENT_VERDICT_BASIN: return "another-minimum";
+    case IDENT_VERDICT_UNDETERMINED: break;
+    }
+    return "not-determined";
+}

@@ -238,6 +238,9 @@ const char *ident_fit_get_algorithm(const ident_fit *f) { return f ? ident_algor
 int ident_fit_get_starts(const ident_fit *f) { return f ? ident_starts_of(&f->o) : 0; }
 unsigned long ident_fit_get_seed(const ident_fit *f) { return f ? f->o.seed : 0; }
 
+double ident_fit_get_visible_db(const ident_fit *f) { return f ? f->o.visible_db : -1; }
+double ident_fit_get_clear_db(const ident_fit *f) { return f ? f->o.clear_db : -1; }
+
 ident_loss ident_fit_get_loss(const ident_fit *f, double *scale)
 {
     if (scale) *scale = f ? f->o.loss_scale : 0;

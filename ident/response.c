@@ -38,8 +38,9 @@ ident_status ident_output_row(const flex_ws *ws, const char *name, double *row, 
         for (int i = 0; i < flex_arm_ncoords(arm) && k > 0 && k < IDENT_ERRLEN; i++)
             k += snprintf(msg + k, (size_t)(IDENT_ERRLEN - k), " %s", flex_arm_coord_name(arm, i));
         if (k > 0 && k < IDENT_ERRLEN && flex_arm_nbodies(arm) > 0)
-            snprintf(msg + k, (size_t)(IDENT_ERRLEN - k), " and BODY.t|r|x|y|z, BODY.at|ar|ax|ay|az for the bodies %s%s",
-                     flex_arm_body_name(arm, 0), flex_arm_nbodies(arm) > 1 ? ", ..." : "");
+            k += snprintf(msg + k, (size_t)(IDENT_ERRLEN - k), " and BODY.t|r|x|y|z, BODY.at|ar|ax|ay|az for the bodies");
+        for (int b = 0; b < flex_arm_nbodies(arm) && k > 0 && k < IDENT_ERRLEN; b++)
+            k += snprintf(msg + k, (size_t)(IDENT_ERRLEN - k), "%s %s", b ? "," : "", flex_arm_body_name(arm, b));
     }
     return IDENT_ENAME;
 }

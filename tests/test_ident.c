@@ -362,6 +362,184 @@ static void test_bad_settings(void **state)
     end_test();
 }
 
+
+/* ---------------------------------------------------------------- what a test can show */
+
+/* The level of a mode in a test's response against an independent route: the response itself
+ * (flex_frf through ident_response) at each natural frequency with a light damping, where the
+ * mode's own term dominates; and the decoupled family at the floor. */
+static void test_test_levels(void **state)
+{
+    (void)state;
+    flex_arm *arm = reference();
+    flex_ws *ws = flex_ws_new(arm);
+    assert_non_null(ws);
+    static const struct { double th[3]; unsigned locks; int input; const char *output; } cases[] = {
+        { { 0, 60, 60 }, 6u, 1, "tip.at" }, { { 0, 60, 60 }, 0u, 2, "tip.ar" }, { { 10, 100, 30 }, 1u, 3, "elbow.r" },
+        { { 0, 120, -60 }, 0u, 2, "elbow.ar" },
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        double th[3];
+        for (int j = 0; j < 3; j++) th[j] = cases[k].th[j] * FLEX_DEG;
+        assert_int_equal(flex_ws_set_locks(ws, cases[k].locks), FLEX_OK);
+        assert_int_equal(flex_eval(ws, th, FLEX_WANT_SHAPES), FLEX_OK);
+        ident_test t = { .input = cases[k].input, .unit = IDENT_UNIT_NORM };
+        snprintf(t.output, sizeof t.output, "%s", cases[k].output);
+        int nm = flex_nmodes(ws);
+        double level[FLEX_MAX_COORDS], mag[FLEX_MAX_COORDS], ph[FLEX_MAX_COORDS], w[FLEX_MAX_COORDS];
+        unsigned char band[FLEX_MAX_COORDS];
+        char msg[IDENT_ERRLEN];
+        assert_int_equal(ident_test_levels(ws, &t, 1, level, band, msg), IDENT_OK);
+        const double *f = flex_freqs(ws);
+        int nw = 0;
+        for (int m = 0; m < nm; m++)
+            if (f[m] > 0 && level[m] > -200) w[nw++] = f[m];
+        assert_true(nw >= 2);
+        /* zeta 1e-5: at its own frequency a mode's term is 1/(2 zeta) times its residue over
+         * lambda, the others a few units of theirs: the dB of |H| there is the level + const */
+        assert_int_equal(ident_response(ws, t.input, t.output, 1e-5, nw, w, mag, ph, msg), IDENT_OK);
+        for (int m = 0; m < nm; m++)
+            if (!(f[m] > 0)) EXPECT(level[m] == -400 && !band[m], "rigid mode %d: level %g, band %d", m + 1, level[m], band[m]);
+        /* pairwise: the difference of two modes' levels equals that of the response's peaks */
+        double top = -1e9;
+        for (int m = 0; m < nm; m++) top = fmax(top, level[m]);
+        EXPECT(fabs(top) < 1e-9, "case %zu: the strongest mode is at %g dB, not 0", k, top);
+        for (int m = 0, i = 0; m < nm; m++) {
+            if (!(f[m] > 0) || level[m] <= -200) continue;
+            for (int n = m + 1, j = i + 1; n < nm; n++) {
+                if (!(f[n] > 0) || level[n] <= -200) continue;
+                double dl = level[m] - level[n], dh = 20 * log10(mag[i] / mag[j]);
+                /* two modes closer than 1e-3 share a peak: the response cannot tell them apart */
+                if (fabs(f[m] - f[n]) > 1e-3 * f[n])
+                    EXPECT(fabs(dl - dh) < 0.05, "case %zu: modes %d and %d differ by %.3f dB in level, %.3f dB in the "
+                          "response", k, m + 1, n + 1, dl, dh);
+                j++;
+            }
+            i++;
+        }
+    }
+    /* torque on joint 1 with joints 2 and 3 braked reaches no radial mode */
+    double th[3] = { 0, 60 * FLEX_DEG, 60 * FLEX_DEG };
+    assert_int_equal(flex_ws_set_locks(ws, 6u), FLEX_OK);
+    assert_int_equal(flex_eval(ws, th, FLEX_WANT_SHAPES), FLEX_OK);
+    ident_test t = { .input = 1, .output = "tip.at", .unit = IDENT_UNIT_NORM };
+    double level[FLEX_MAX_COORDS];
+    unsigned char band[FLEX_MAX_COORDS];
+    char msg[IDENT_ERRLEN];
+    assert_int_equal(ident_test_levels(ws, &t, 1, level, band, msg), IDENT_OK);
+    for (int m = 0; m < flex_nmodes(ws); m++)
+        if (mode_family(ws, m) == 'r') EXPECT(level[m] == -400, "radial mode %d at %g dB for tau1 -> tip.at", m + 1, level[m]);
+    /* the band and the excluded ranges */
+    t.band[0] = 3;
+    t.band[1] = 12;
+    t.nexclude = 1;
+    t.exclude[0][0] = 8.9;
+    t.exclude[0][1] = 9.1;
+    assert_int_equal(ident_test_levels(ws, &t, 1, level, band, msg), IDENT_OK);
+    const double *f = flex_freqs(ws);
+    for (int m = 0; m < flex_nmodes(ws); m++)
+        EXPECT(band[m] == (f[m] >= 3 && f[m] <= 12 && !(f[m] >= 8.9 && f[m] <= 9.1)), "mode %d at %g: band %d", m + 1, f[m], band[m]);
+    /* an unknown output is refused with the list of names */
+    snprintf(t.output, sizeof t.output, "wrist.at");
+    EXPECT(ident_test_levels(ws, &t, 1, level, band, msg) == IDENT_ENAME && strstr(msg, "tip"), "unknown output: %s", msg);
+    flex_ws_free(ws);
+    flex_arm_free(arm);
+    end_test();
+}
+
+/* A peak at a radial mode's frequency, from a test that cannot show radial modes, is not paired
+ * with it; a clearly visible mode no peak took is listed as missed, and costs when asked. */
+static void test_visibility_pairing(void **state)
+{
+    (void)state;
+    flex_arm *arm = reference();
+    flex_ws *ws = flex_ws_new(arm);
+    double deg[3] = { 0, 60, 60 }, th[3] = { 0, 60 * FLEX_DEG, 60 * FLEX_DEG };
+    assert_int_equal(flex_eval(ws, th, 0), FLEX_OK);   /* nothing locked: both families */
+    double ft[8], fr[8];
+    int nt = 0, nr = 0;
+    for (int m = 0; m < flex_nmodes(ws); m++) {
+        double f = mode_freq(ws, m);
+        if (f <= 0) continue;
+        if (mode_family(ws, m) == 't' && nt < 8) ft[nt++] = f;
+        if (mode_family(ws, m) == 'r' && nr < 8) fr[nr++] = f;
+    }
+    assert_true(nt >= 2 && nr >= 2);
+    ident_data *d = ident_data_new(3);
+    int c;
+    assert_int_equal(ident_data_add_config(d, "a", deg, 6u, 0, &c), IDENT_OK);   /* joints 2 and 3 braked */
+    ident_peak p1 = { ft[0], IDENT_UNIT_NORM, 0, 0, 0, 0 }, p2 = { fr[0] * 1.001, IDENT_UNIT_NORM, 0, 0, 0, 0 };
+    /* with 2 and 3 braked the radial modes of the free arm are not the braked arm's; so: a peak
+     * near the braked arm's radial mode */
+    assert_int_equal(flex_ws_set_locks(ws, 6u), FLEX_OK);
+    assert_int_equal(flex_eval(ws, th, 0), FLEX_OK);
+    int mr = -1, mt[4], nmt = 0;
+    for (int m = 0; m < flex_nmodes(ws); m++) {
+        if (mode_freq(ws, m) <= 0) continue;
+        if (mode_family(ws, m) == 'r' && mr < 0) mr = m;
+        if (mode_family(ws, m) == 't' && nmt < 4) mt[nmt++] = m;
+    }
+    assert_true(mr >= 0 && nmt >= 2);
+    p1.freq = mode_freq(ws, mt[0]);
+    p2.freq = mode_freq(ws, mr) * 1.001;
+    assert_int_equal(ident_data_add_peak(d, c, &p1), IDENT_OK);
+    assert_int_equal(ident_data_add_peak(d, c, &p2), IDENT_OK);
+    ident_residual res[2];
+    ident_summary sum;
+    char msg[IDENT_ERRLEN];
+    /* without a test: the radial peak pairs with the radial mode it sits on */
+    assert_int_equal(ident_residuals(arm, d, res, &sum, msg), IDENT_OK);
+    EXPECT(res[1].mode == mr + 1, "no test: the peak at %g paired with mode %d, want %d", p2.freq, res[1].mode, mr + 1);
+    /* torque on joint 1, tip tangential acceleration: that mode cannot show */
+    ident_test t = { .input = 1, .output = "tip.at", .unit = IDENT_UNIT_NORM };
+    assert_int_equal(ident_data_set_test(d, c, &t), IDENT_OK);
+    assert_int_equal(ident_residuals(arm, d, res, &sum, msg), IDENT_OK);
+    EXPECT(res[1].mode != mr + 1 && res[0].mode == mt[0] + 1, "with the test: peaks paired with modes %d, %d (radial %d)",
+          res[0].mode, res[1].mode, mr + 1);
+    /* T2 stands 20.7 dB below T1 in this response: not clear at the default 20 dB, clear at 30 */
+    EXPECT(sum.missed == 0, "T2 at -20.7 dB counted as missed at the default level: %d missed", sum.missed);
+    /* the fit lists the missed modes; with a cost they raise the objective */
+    ident_fit *f = ident_fit_new(arm, d);
+    assert_non_null(f);
+    assert_int_equal(ident_fit_add_free(f, "k"), IDENT_OK);
+    assert_int_equal(ident_fit_set_visibility(f, 40, 30, 0), IDENT_OK);
+    assert_int_equal(ident_fit_evaluate(f), IDENT_OK);
+    ident_missed miss[8];
+    int n = ident_fit_missed(f, miss, 8);
+    int found = 0;
+    for (int i = 0; i < n && i < 8; i++) found |= miss[i].mode == mt[1] + 1 && miss[i].family == FLEX_FAM_T && miss[i].label == 2;
+    EXPECT(n >= 1 && found, "missed modes: %d listed, T2 (mode %d) %s", n, mt[1] + 1, found ? "among them" : "not among them");
+    double k = 1, c0, c1;
+    assert_int_equal(ident_fit_cost(f, &k, &c0, NULL), IDENT_OK);
+    assert_int_equal(ident_fit_set_visibility(f, 40, 30, 0.5), IDENT_OK);
+    assert_int_equal(ident_fit_cost(f, &k, &c1, NULL), IDENT_OK);
+    EXPECT(fabs(c1 - c0 - 0.5 * n) < 1e-9 * fmax(1, c1), "missed cost: %g -> %g with %d missed at 0.5 each", c0, c1, n);
+    EXPECT(ident_fit_set_visibility(f, 10, 20, 0) == IDENT_EVALUE, "clear above visible accepted");
+    EXPECT(ident_fit_set_visibility(f, 40, 20, -1) == IDENT_EVALUE, "negative missed cost accepted");
+    /* tests travel with the data: leave-one-out copies keep them */
+    ident_data *copy = ident_data_without(d, -1);
+    EXPECT(copy && ident_data_test(copy, 0) && ident_data_test(copy, 0)->input == 1, "ident_data_without lost the test");
+    ident_data_free(copy);
+    /* the checks of a test */
+    ident_test bad = t;
+    bad.input = 4;
+    EXPECT(ident_data_set_test(d, c, &bad) == IDENT_EVALUE, "input tau4 of a 3-joint arm accepted");
+    bad = t;
+    bad.band[0] = 5;
+    bad.band[1] = 4;
+    EXPECT(ident_data_set_test(d, c, &bad) == IDENT_EVALUE, "band 5 to 4 accepted");
+    bad = t;
+    bad.nexclude = 1;
+    bad.exclude[0][0] = 3;
+    bad.exclude[0][1] = 3;
+    EXPECT(ident_data_set_test(d, c, &bad) == IDENT_EVALUE, "empty excluded range accepted");
+    ident_fit_free(f);
+    ident_data_free(d);
+    flex_ws_free(ws);
+    flex_arm_free(arm);
+    end_test();
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -373,6 +551,8 @@ int main(void)
         cmocka_unit_test(test_recovery),
         cmocka_unit_test(test_threads_and_cancel),
         cmocka_unit_test(test_bad_settings),
+        cmocka_unit_test(test_test_levels),
+        cmocka_unit_test(test_visibility_pairing),
     };
     return cmocka_run_group_tests_name("ident", tests, NULL, NULL);
 }

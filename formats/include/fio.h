@@ -99,6 +99,13 @@ typedef struct {
 /* A fit specification (docs/fit-format.md). */
 fio_status fio_read_spec(const char *path, fio_spec *s, char *msg);
 
+/* ---------------------------------------------------------------- arm files */
+
+/* An arm description (text, as docs/arm-format.md gives it) written with every `param` line
+ * set to the arm's current value, comments and layout kept, after the comment (lines, each
+ * written behind "# "; may be NULL). FIO_EIO on a write error. */
+fio_status fio_write_arm(FILE *fp, const char *text, const flex_arm *arm, const char *comment);
+
 /* ---------------------------------------------------------------- campaign manifests */
 
 /* One swept-sine test of a campaign manifest (docs/file-formats.md): where the arm stood, what

@@ -256,6 +256,8 @@ const char *ident_fit_get_algorithm(const ident_fit *f);
 int ident_fit_get_starts(const ident_fit *f);
 unsigned long ident_fit_get_seed(const ident_fit *f);
 ident_loss ident_fit_get_loss(const ident_fit *f, double *scale);
+double ident_fit_get_visible_db(const ident_fit *f);   /* < 0: visibility off */
+double ident_fit_get_clear_db(const ident_fit *f);
 
 /* Algorithm i's name and a line of help (NULL past the last); whether a name is known. */
 const char *ident_algorithm(int i, const char **help);
@@ -392,6 +394,8 @@ typedef enum {
 } ident_verdict;
 
 ident_verdict ident_fit_verdict(const ident_fit *f);
+/* One word per verdict: "good", "misfit", "another-minimum", "not-determined". */
+const char *ident_verdict_name(ident_verdict v);
 
 /* ---------------------------------------------------------------- what to trust */
 
