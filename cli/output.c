@@ -156,18 +156,43 @@ static void resolve_dir(const char *path, char *out)
     free(r);
 }
 
-void cli_outs_input(cli_outs *s, const char *what, const char *path)
+static int same_file(const cli_out *o, int exists, dev_t dev, ino_t ino, const char *real);
+
+static void describe_input(input *in, const char *what, const char *path)
 {
-    if (!s || !path) return;
-    if (s->nin == CLI_INS_MAX) { s->overflow = 1; return; }
-    input *in = &s->in[s->nin++];
     snprintf(in->what, sizeof in->what, "%s", what);
     snprintf(in->path, sizeof in->path, "%s", strcmp(path, "-") ? path : "<stdin>");
     struct stat st;
-    int fd_ok = strcmp(path, "-") == 0 ? fstat(STDIN_FILENO, &st) == 0 && S_ISREG(st.st_mode) : stat(path, &st) == 0;
-    in->exists = fd_ok;
-    if (fd_ok) { in->dev = st.st_dev; in->ino = st.st_ino; }
+    int ok = strcmp(path, "-") == 0 ? fstat(STDIN_FILENO, &st) == 0 && S_ISREG(st.st_mode) : stat(path, &st) == 0;
+    in->exists = ok;
+    if (ok) { in->dev = st.st_dev; in->ino = st.st_ino; }
+    in->real[0] = '\0';
     if (strcmp(path, "-")) resolve_dir(path, in->real);
+}
+
+/* EXIT_OK, or EXIT_USAGE after a message when an output of s is the input in. */
+static int check_input(const cli_outs *s, const input *in)
+{
+    for (int i = 0; i < s->nout; i++) {
+        const cli_out *o = &s->out[i];
+        if (same_file(o, in->exists, in->dev, in->ino, in->real))
+            return cli_error("%s %s is the same file as %s %s: an output never replaces an input", o->option, o->path,
+                             in->what, in->path);
+    }
+    return EXIT_OK;
+}
+
+int cli_outs_input(cli_outs *s, const char *what, const char *path)
+{
+    if (!s || !path) return EXIT_OK;
+    if (s->opened) {   /* checked now, not kept: a campaign may read hundreds */
+        static input late;   /* 12 kB: off the stack; the CLI is single-threaded here */
+        describe_input(&late, what, path);
+        return check_input(s, &late);
+    }
+    if (s->nin == CLI_INS_MAX) { s->overflow = 1; return EXIT_OK; }
+    describe_input(&s->in[s->nin++], what, path);
+    return EXIT_OK;
 }
 
 void cli_outs_model_inputs(cli_outs *s, const cli_model_opts *o)
@@ -343,18 +368,14 @@ int cli_outs_open(cli_outs *s)
                                  o->path);
             on_stdout = o;
         }
-        for (int j = 0; j < s->nin; j++) {
-            const input *in = &s->in[j];
-            if (same_file(o, in->exists, in->dev, in->ino, in->real))
-                return cli_error("%s %s is the same file as %s %s: an output never replaces an input", o->option, o->path,
-                                 in->what, in->path);
-        }
         for (int j = 0; j < i; j++) {
             const cli_out *p = &s->out[j];
             if (same_file(o, p->exists, p->st.st_dev, p->st.st_ino, p->to == T_REPLACE ? p->real : ""))
                 return cli_error("%s %s and %s %s are the same file", p->option, p->path, o->option, o->path);
         }
     }
+    for (int j = 0; j < s->nin; j++)
+        if (check_input(s, &s->in[j])) return EXIT_USAGE;
     for (int i = 0; i < s->nout; i++)   /* only a command with temporaries needs the handler */
         if (s->out[i].to != T_STDOUT) install_handlers();
     for (int i = 0; i < s->nout; i++)

@@ -38,8 +38,11 @@ void cli_outs_free(cli_outs *s);
 /* ---------------------------------------------------------------- before cli_outs_open */
 
 /* A file the command reads, named `what` in messages ("the data file", "--arm"); an output on
- * it is refused. NULL is ignored; "-" is standard input (when that is a regular file). */
-void cli_outs_input(cli_outs *s, const char *what, const char *path);
+ * it is refused. NULL is ignored; "-" is standard input (when that is a regular file). Before
+ * cli_outs_open the input is kept and checked there (EXIT_OK); after it (inputs known only then,
+ * such as a campaign's sweeps) it is checked at once, before the command reads it: EXIT_OK, or
+ * EXIT_USAGE after the message. */
+int cli_outs_input(cli_outs *s, const char *what, const char *path);
 /* The inputs of the common options: --arm, --params-in, --configs. */
 void cli_outs_model_inputs(cli_outs *s, const cli_model_opts *o);
 /* What the command itself prints on standard output ("the report"), so that no output "-"

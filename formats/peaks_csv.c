@@ -10,17 +10,6 @@
 #include <string.h>
 #include <math.h>
 
-static const char *trim(const char *s, char *buf, size_t len)
-{
-    while (*s == ' ' || *s == '\t') s++;
-    size_t n = strlen(s);
-    while (n && (s[n - 1] == ' ' || s[n - 1] == '\t' || s[n - 1] == '\r')) n--;
-    if (n >= len) n = len - 1;
-    memcpy(buf, s, n);
-    buf[n] = '\0';
-    return buf;
-}
-
 /* "FILE:LINE: what" for the current row. */
 #define bad(in, msg, ...) fio_at(msg, FIO_ESYNTAX, csvr_path(in), csvr_line(in), __VA_ARGS__)
 
@@ -73,6 +62,7 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
     int col_config = csvr_column(in, "config"), col_family = csvr_column(in, "family");
     int col_freq = csvr_column(in, "freq"), col_sigma = csvr_column(in, "sigma");
     int col_lock = csvr_column(in, "lock"), col_mode = csvr_column(in, "mode"), col_unit = csvr_column(in, "unit");
+    int col_input = csvr_column(in, "input"), col_output = csvr_column(in, "output");   /* the test: what it can show */
     const char *missing = col_config < 0 ? "config" : col_family < 0 ? "family" : col_freq < 0 ? "freq" : NULL;
     if (csvr_duplicate(in)) { st = bad(in, msg, "column %.60s given twice", csvr_duplicate(in)); goto done; }
     if (missing) { st = bad(in, msg, "missing column %s", missing); goto done; }
@@ -88,7 +78,7 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
         unsigned locks = 0;
         const char *id = csvr_field(in, col_config);
         if (strlen(id) >= IDENT_IDLEN) { st = bad(in, msg, "config id longer than %d characters", IDENT_IDLEN - 1); goto done; }
-        id = trim(id, buf, sizeof buf);
+        id = fio_trim(id, buf, sizeof buf);
         if (!*id) { st = bad(in, msg, "empty config id"); goto done; }
         for (int j = 0; j < njoints; j++)
             if (fio_parse_double(csvr_field(in, col_theta[j]), &deg[j])) {
@@ -96,7 +86,7 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
                 goto done;
             }
         char fam[8];
-        trim(csvr_field(in, col_family), fam, sizeof fam);
+        fio_trim(csvr_field(in, col_family), fam, sizeof fam);
         if (strcmp(fam, "t") && strcmp(fam, "r") && strcmp(fam, "x") && *fam) {
             st = bad(in, msg, "family \"%.40s\" must be t, r, x (ignore the row) or empty", csvr_field(in, col_family));
             goto done;
@@ -108,14 +98,14 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
         }
         if (col_unit >= 0) {
             char ub[16];
-            if (*trim(csvr_field(in, col_unit), ub, sizeof ub) && ident_unit_parse(ub, &pk.unit)) {
+            if (*fio_trim(csvr_field(in, col_unit), ub, sizeof ub) && ident_unit_parse(ub, &pk.unit)) {
                 st = bad(in, msg, "unit \"%.40s\" must be norm, Hz or rad/s", csvr_field(in, col_unit));
                 goto done;
             }
         }
         if (col_sigma >= 0) {
             char sb[64];
-            if (*trim(csvr_field(in, col_sigma), sb, sizeof sb) && (fio_parse_double(sb, &pk.sigma) || !(pk.sigma > 0))) {
+            if (*fio_trim(csvr_field(in, col_sigma), sb, sizeof sb) && (fio_parse_double(sb, &pk.sigma) || !(pk.sigma > 0))) {
                 st = bad(in, msg, "sigma \"%.40s\" is not a positive finite number", csvr_field(in, col_sigma));
                 goto done;
             }
@@ -126,7 +116,7 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
         }
         if (col_mode >= 0) {
             char mb[32], *end;
-            if (*trim(csvr_field(in, col_mode), mb, sizeof mb)) {
+            if (*fio_trim(csvr_field(in, col_mode), mb, sizeof mb)) {
                 long m = strtol(mb, &end, 10);
                 if (*end || m < 1 || m > FLEX_MAX_COORDS) {
                     st = bad(in, msg, "mode \"%.40s\" must be a model mode number from 1 to %d", mb, FLEX_MAX_COORDS);
@@ -135,10 +125,35 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
                 pk.pin = (int)m;
             }
         }
+        ident_test test = { .unit = pk.unit };
+        int tested = 0;
+        if (col_input >= 0 && col_output >= 0) {
+            char ib[32], *end;
+            fio_trim(csvr_field(in, col_input), ib, sizeof ib);
+            fio_trim(csvr_field(in, col_output), test.output, sizeof test.output);
+            long j = strncmp(ib, "tau", 3) == 0 ? strtol(ib + 3, &end, 10) : 0;
+            if (*ib || test.output[0]) {
+                if (strncmp(ib, "tau", 3) || !ib[3] || *end || j < 1 || j > njoints) {
+                    st = bad(in, msg, "input \"%.40s\": tau1 to tau%d", csvr_field(in, col_input), njoints);
+                    goto done;
+                }
+                if (!test.output[0]) { st = bad(in, msg, "input %s without an output", ib); goto done; }
+                test.input = (int)j;
+                tested = 1;
+            }
+        }
         int c = ident_data_find_config(d, id);
         if (c < 0) {
-            if (ident_data_add_config(d, id, deg, locks, pk.line, &c)) { st = bad(in, msg, "%s", ident_data_errmsg(d)); goto done; }
+            if (ident_data_add_config(d, id, deg, locks, pk.line, &c)
+                || (tested && ident_data_set_test(d, c, &test))) { st = bad(in, msg, "%s", ident_data_errmsg(d)); goto done; }
         } else {
+            const ident_test *ot = ident_data_test(d, c);
+            if ((ot != NULL) != tested || (ot && (ot->input != test.input || strcmp(ot->output, test.output)))) {
+                ident_config oc;
+                ident_data_config(d, c, &oc);
+                st = bad(in, msg, "config %s: input and output conflict with line %d (one test per configuration)", id, oc.line);
+                goto done;
+            }
             ident_config oc;
             ident_data_config(d, c, &oc);
             for (int j = 0; j < njoints; j++)

@@ -1,7 +1,8 @@
 /* assemble.c: the linearized matrices at a configuration (docs/model.md, "Energies"): exact
  * body Jacobians in closed form (axis x lever arm for a rotation, the frame axis for a
  * translation), M from rotor inertias and bodies, K from the cantilever blocks of each link with
- * the documented signs, gear springs, and the gravity Hessian. */
+ * the documented signs, gear springs, and the gravity Hessian (exact at the static equilibrium,
+ * static.c; or the legacy one of the undeflected pose, here). */
 #include "model_impl.h"
 
 #include <math.h>
@@ -50,8 +51,8 @@ void flex_assemble_mass(const flex_ws *ws, const double *pv, double *mm)
     const flex_arm *arm = ws->arm;
     int n = ws->n;
     memset(mm, 0, (size_t)n * (size_t)n * sizeof *mm);
-    for (int j = 0; j < arm->njoints; j++) {
-        int c = flex_arm_joint_input(arm, j + 1);
+    for (int j = 0; j < arm->njoints; j++) {   /* on the link side when a rigid gear ties the rotor */
+        int c = flex_input_coord(arm, pv, j);
         mm[c + n * c] += flex_value_of(pv, arm->elem[arm->joint_elem[j]].field[JF_INERTIA]);
     }
     for (int b = 0; b < ws->nb; b++) {
@@ -92,7 +93,7 @@ void flex_assemble_mass(const flex_ws *ws, const double *pv, double *mm)
     }
 }
 
-void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk)
+void flex_assemble_elastic(const flex_ws *ws, const double *pv, double *kk)
 {
     const flex_arm *arm = ws->arm;
     int n = ws->n;
@@ -100,8 +101,7 @@ void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk)
     for (int ei = 0; ei < arm->nelems; ei++) {
         const flex_elem *e = &arm->elem[ei];
         if (e->kind == EL_FLEX) {
-            double len = flex_value_of(pv, e->field[FF_LENGTH]);
-            double kby = flex_value_of(pv, e->field[FF_KBY]), kbz = flex_value_of(pv, e->field[FF_KBZ]);
+            double ks[3], len = flex_link_stiffness(pv, e, ks), kby = ks[0], kbz = ks[1];
             int vy = e->coord, vz = vy + 1, px = vy + 2, py = vy + 3, pz = vy + 4;
             kk[vy + n * vy] += 12 * kby;
             kk[pz + n * pz] += 4 * len * len * kby;
@@ -111,18 +111,29 @@ void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk)
             kk[py + n * py] += 4 * len * len * kbz;
             kk[vz + n * py] += 6 * len * kbz;       /* phy = -dvz/dx */
             kk[py + n * vz] += 6 * len * kbz;
-            kk[px + n * px] += flex_value_of(pv, e->field[FF_KT]);
-        } else if (e->kind == EL_JOINT && e->geared) {
+            kk[px + n * px] += ks[2];
+        } else if (e->kind == EL_JOINT && e->geared && !flex_gear_rigid(pv, e)) {
             double kg = flex_value_of(pv, e->field[JF_GEAR]);
-            int l = e->coord, r = l + 1;
+            int l = e->coord, r = e->rotor;
             kk[l + n * l] += kg;
             kk[r + n * r] += kg;
             kk[l + n * r] -= kg;
             kk[r + n * l] -= kg;
         }
     }
+}
+
+void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk)
+{
+    const flex_arm *arm = ws->arm;
+    int n = ws->n;
+    flex_assemble_elastic(ws, pv, kk);
     double g = flex_value_of(pv, arm->gravity);
     if (g == 0) return;
+    if (ws->equilibrium) {
+        flex_gravity_derivatives(ws, pv, g, NULL, kk);
+        return;
+    }
     /* the gravity Hessian g d2(sum m z)/dq dq (transforms linear in each coordinate) */
     for (int b = 0; b < ws->nb; b++) {
         double m = flex_value_of(pv, arm->elem[arm->body_elem[b]].field[BF_MASS]);

@@ -380,6 +380,81 @@ static void test_inputs(void **state)
     end_test();
 }
 
+/* A campaign's sweeps are inputs too (known only from its manifest); a sweep without a unit in
+ * its header or the manifest is refused, not read as normalized. */
+static void test_campaign_inputs(void **state)
+{
+    (void)state;
+    char dir[PATH_CAP / 2], sweep[PATH_CAP], manifest[PATH_CAP], nounit[PATH_CAP], peaks[PATH_CAP];
+    fresh_dir(dir, sizeof dir, "campaign");
+    snprintf(sweep, sizeof sweep, "%s/s1.csv", dir);
+    snprintf(manifest, sizeof manifest, "%s/m.csv", dir);
+    snprintf(nounit, sizeof nounit, "%s/nounit.csv", dir);
+    snprintf(peaks, sizeof peaks, "%s/peaks.csv", dir);
+    struct run r;
+    flexid(&r, "simulate", "--sweep", "--at", "0,60,60", "--input", "tau1", "--output", "tip.at", "--from", "1", "--to",
+           "25", "--points", "400", "--unit", "hz", "--out", sweep, NULL);
+    if (!CHECK(&r, r.status == 0, "simulate --sweep: exit status %d", r.status)) { run_free(&r); end_test(); return; }
+    run_free(&r);
+    write_text(manifest, "test,sweep,theta1_deg,theta2_deg,theta3_deg,lock,input,output,unit\nt1,s1.csv,0,60,60,,tau1,tip.at,Hz\n");
+    write_text(nounit, "test,sweep,theta1_deg,theta2_deg,theta3_deg,lock,input,output\nt1,s1.csv,0,60,60,,tau1,tip.at\n");
+    char *sweep_before = slurp(sweep, NULL), *manifest_before = slurp(manifest, NULL);
+    /* M, S, N, P in args stand for the manifest, the sweep, the manifest without units, a new file */
+    struct {
+        const char *args[10];
+        char must[3 * PATH_CAP];
+    } refused[] = {
+        { { "peaks", "--campaign", "M", "--out", "S" }, "" },
+        { { "peaks", "--campaign", "M", "--out", "M" }, "" },
+        { { "fit", "--campaign", "M", "--quiet", "--starts", "2", "--arm-out", "S" }, "" },
+        { { "fit", "--campaign", "M", "--quiet", "--starts", "2", "--configs-out", "M" }, "" },
+        { { "peaks", "--campaign", "N", "--out", "P" }, "" },
+    };
+    snprintf(refused[0].must, sizeof refused[0].must, "--out %s is the same file as the sweep of test t1 %s", sweep, sweep);
+    snprintf(refused[1].must, sizeof refused[1].must, "--out %s is the same file as the campaign manifest %s", manifest,
+             manifest);
+    snprintf(refused[2].must, sizeof refused[2].must, "--arm-out %s is the same file as the sweep of test t1", sweep);
+    snprintf(refused[3].must, sizeof refused[3].must, "--configs-out %s is the same file as the campaign manifest", manifest);
+    snprintf(refused[4].must, sizeof refused[4].must, "%s:2: test t1: %s:", nounit, sweep);
+    for (size_t i = 0; i < sizeof refused / sizeof refused[0]; i++) {
+        struct args a = { 0 };
+        const char *must = refused[i].must;
+        for (size_t j = 0; refused[i].args[j]; j++) {
+            const char *v = refused[i].args[j];
+            args_add(&a, !strcmp(v, "M") ? manifest : !strcmp(v, "S") ? sweep : !strcmp(v, "N") ? nounit : !strcmp(v, "P") ? peaks : v,
+                     NULL);
+        }
+        run_args(&r, &a, NULL, 0);
+        set_ctx("%s", r.cmd);
+        CHECK(&r, r.status == 2, "exit status %d, want 2", r.status);
+        CHECK(&r, strstr(r.err, must) != NULL, "stderr does not hold \"%s\": %s", must, r.err);
+        char *sw = slurp(sweep, NULL), *ma = slurp(manifest, NULL);
+        CHECK(&r, sw && !strcmp(sw, sweep_before) && ma && !strcmp(ma, manifest_before), "an input was changed");
+        free(sw);
+        free(ma);
+        check_clean(&r, "a campaign's inputs", dir, 3);
+        run_free(&r);
+    }
+    set_ctx("%s", "");
+    /* the sweep without a unit says so: no frequency unit, and none given */
+    flexid(&r, "peaks", "--campaign", nounit, NULL);
+    CHECK(&r, r.status == 2 && strstr(r.err, "gives no frequency unit and none was given"), "no unit anywhere: %s", r.err);
+    run_free(&r);
+    /* and a good one writes the merged peaks on --out, or on standard output with - */
+    struct run f;
+    flexid(&r, "peaks", "--campaign", manifest, "--out", peaks, NULL);
+    flexid(&f, "peaks", "--campaign", manifest, "--out", "-", NULL);
+    char *p = slurp(peaks, NULL);
+    CHECK(&r, r.status == 0 && f.status == 0 && p && !strcmp(p, f.out) && strstr(p, ",Hz,t1,tau1,tip.at,"),
+          "--out and --out - differ, or no Hz peaks of t1:\n%s\n%s", p ? p : "(none)", f.out);
+    free(p);
+    run_free(&r);
+    run_free(&f);
+    free(sweep_before);
+    free(manifest_before);
+    end_test();
+}
+
 /* ---------------------------------------------------------------- a failed run */
 
 static void test_failed_run(void **state)
@@ -535,7 +610,7 @@ static void test_signals(void **state)
     /* SIGPIPE: a long output into a pipe whose reader leaves, a picture still to come */
     FILE *fp = fopen(big, "w");
     fputs("config,theta1_deg,theta2_deg,theta3_deg\n", fp);
-    for (int i = 0; i < 20000; i++) fprintf(fp, "c%d,0,%d,%d\n", i, 10 + i % 150, 20 + i % 130);
+    for (int i = 0; i < 600; i++) fprintf(fp, "c%d,0,%d,%d\n", i, 10 + i % 150, 20 + i % 130);   /* 130 kB of rows: more than a pipe holds */
     fclose(fp);
     const char *sweep[] = { "sweep", "--configs", big, "--format", "csv", "--plot", pic, NULL };
     for (int ignore = 0; ignore < 2; ignore++) {
@@ -587,6 +662,7 @@ int main(void)
         cmocka_unit_test(test_fifo),
         cmocka_unit_test(test_dash),
         cmocka_unit_test(test_inputs),
+        cmocka_unit_test(test_campaign_inputs),
         cmocka_unit_test(test_failed_run),
         cmocka_unit_test(test_signals),
     };

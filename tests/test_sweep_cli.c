@@ -87,6 +87,7 @@ static void test_styles(void **state)
     int n = peak_freqs(&r, f);
     CHECK(&r, r.status == 0 && n == nref && fabs(f[0] - ref[0]) <= 1e-6 * ref[0], "exit %d, %d peaks", r.status, n);
     run_free(&r);
+    set_ctx("%s", "");
     end_test();
 }
 
@@ -104,8 +105,8 @@ static void test_original_format(void **state)
     tmp_text(path, sizeof path, "old.csv", b.p);
     free(b.p);
     struct run r, h;
-    flexid(&r, "peaks", path, NULL);
-    flexid(&h, "peaks", path, "--unit", "Hz", NULL);
+    flexid(&r, "peaks", path, "--at", "0,60,60", NULL);
+    flexid(&h, "peaks", path, "--at", "0,60,60", "--unit", "Hz", NULL);
     CHECK(&r, r.status == 0 && h.status == 0 && strcmp(r.out, h.out) == 0,
           "--unit changes the printed peaks of a sweep (they stay in its unit):\n%s\n%s", r.out, h.out);
     double f[MAX_PEAKS];
@@ -148,7 +149,7 @@ static void test_refusals(void **state)
         tmp_text(path, sizeof path, BAD[k].name, b.p);
         free(b.p);
         struct args a = { 0 };
-        args_add(&a, "peaks", path, NULL);
+        args_add(&a, "peaks", path, "--at", "0,60,60", NULL);
         args_list(&a, BAD[k].extra);
         struct run r;
         run_args(&r, &a, NULL, 0);
@@ -168,7 +169,7 @@ static void test_refusals(void **state)
     static const char *const SPECS[] = { "fre=x", "freq", "re=a", "mag=a,db=b", "mag=a,re=b,im=c" };
     for (size_t k = 0; k < sizeof SPECS / sizeof SPECS[0]; k++) {
         struct run r;
-        flexid(&r, "peaks", "/nonexistent/sweep.csv", "--columns", SPECS[k], NULL);
+        flexid(&r, "peaks", "/nonexistent/sweep.csv", "--at", "0,60,60", "--columns", SPECS[k], NULL);
         set_ctx("--columns %s", SPECS[k]);
         CHECK(&r, r.status == 2 && strstr(r.err, "--columns") && !strstr(r.err, "/nonexistent"),
               "exit status %d, stderr %s", r.status, r.err);
