@@ -217,7 +217,8 @@ static void describe(const field *f, int role, const sweep_overrides *ov, char *
         else snprintf(out, cap, "frequency, %s", *f->unit ? "unit not known" : "no unit");
         return;
     case SW_MAG:
-        if (role == SW_MAG && ov->name[SW_MAG][0]) snprintf(out, cap, "magnitude, %s", ov->mag_db ? "dB" : "linear");
+        if (role == SW_MAG && ov->name[SW_MAG][0] && (mu < 0 || !*f->unit))   /* the header does not say: the override */
+            snprintf(out, cap, "magnitude, %s", ov->mag_db ? "dB" : "linear");
         else snprintf(out, cap, "magnitude, %s", mu == 1 ? "dB" : mu == 0 ? "linear" : "unit not known");
         return;
     case SW_PHASE:
@@ -318,8 +319,9 @@ sweep_verdict sweep_header(const csvr *in, const sweep_overrides *ov, const fio_
     v = SW_REFUSED;
     for (int m = 0; m < SW_NMEANINGS; m++)
         if (ncand[m] > 1) {
-            snprintf(why, FIO_ERRLEN, "%d candidate %s columns, \"%s\" and \"%s\": say which with --columns %s=NAME",
-                     ncand[m], MEANING[m], fs[cand[m][0]].raw, fs[cand[m][1]].raw, m == SW_MAG ? "mag (or db)" : KEY_OF[m]);
+            snprintf(why, FIO_ERRLEN, "%d candidate %s columns, \"%s\" and \"%s\": say which with --columns %s%s",
+                     ncand[m], MEANING[m], fs[cand[m][0]].raw, fs[cand[m][1]].raw, m == SW_MAG ? "mag=NAME (or db" : KEY_OF[m],
+                     m == SW_MAG ? "=NAME)" : "=NAME");
             goto listed;
         }
     if (has_polar && (has_re || has_im)) {
