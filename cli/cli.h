@@ -81,4 +81,9 @@ static inline double cli_rad(double deg) { return deg * FLEX_DEG; }
 /* The program's version line ("flexid 0.3.0"). */
 void cli_print_version(FILE *fp);
 
+/* The command line as it was typed (main records it), shell-quoted into buf, for the reports
+ * that say how to make them again. */
+void cli_set_command_line(int argc, char **argv);
+void cli_command_line(char *buf, size_t len);
+
 #endif

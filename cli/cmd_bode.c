@@ -3,7 +3,7 @@
  * Bode plot with several outputs overlaid and optionally a measured sweep on top. */
 #include "cli.h"
 #include "commands.h"
-#include "plot.h"
+#include "figures.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -62,6 +62,105 @@ static int bode_option(void *ctx, int id, const char *arg)
     case OPT_MEASURED: a->measured = arg; return 0;
     }
     return EXIT_USAGE;
+}
+
+/* What the picture needs of a run. */
+typedef struct {
+    const flex_arm *arm;
+    const double *deg;
+    unsigned locks;
+    int joint;
+    double zeta;
+    int nout;
+    const char *const *names;
+    int n;
+    const double *w, unit, *mag, *phase;   /* model units; mag and phase per output, n each */
+    const ident_sweep *meas;
+    const char *meas_path;
+    const cli_model_opts *o;
+} bode_plot;
+
+/* The Bode plot: one magnitude panel per kind of output (a joint angle and a deflection never
+ * share a dB axis), one phase panel, the measured sweep as outlines over a thin model line. */
+/* Offset of block k of n values. */
+static size_t row(int n, int k) { return (size_t)n * (size_t)k; }
+
+static int draw_bode(const char *path, const bode_plot *b, char *err, size_t errlen)
+{
+    int n = b->n, nout = b->nout, nm = b->meas ? b->meas->n : 0, rc = -1, nkinds = 0;
+    fig_kind kind[MAX_OUTPUTS], kinds[MAX_OUTPUTS];
+    char words[MAX_OUTPUTS][128], titles[MAX_OUTPUTS][512], title[512], xl[96], locks[96], at[160], mlabel[300];
+    double *buf = malloc((row(n, 2 * nout + 1) + row(nm, 3)) * sizeof *buf);
+    plot_series *ms = malloc(row(nout, nout + 1) * sizeof *ms), ps[MAX_OUTPUTS + 1];
+    if (!buf || !ms) { snprintf(err, errlen, "out of memory"); goto done; }
+    double *fx = buf, *mdb = buf + n, *pu = mdb + row(n, nout), *mx = pu + row(n, nout), *mm = mx + nm, *mp = mm + nm;
+    for (int i = 0; i < n; i++) fx[i] = b->w[i] * b->unit;
+    for (int k = 0; k < nout; k++) {
+        kind[k] = fig_output_kind(b->arm, b->names[k], words[k], sizeof words[k]);
+        int seen = 0;
+        for (int q = 0; q < nkinds; q++) seen |= kinds[q] == kind[k];
+        if (!seen) kinds[nkinds++] = kind[k];
+        for (int i = 0; i < n; i++) {
+            mdb[row(n, k) + (size_t)i] = to_db(b->mag[row(n, k) + (size_t)i]);
+            pu[row(n, k) + (size_t)i] = b->phase[row(n, k) + (size_t)i];
+        }
+        fig_unwrap(n, &pu[row(n, k)]);
+    }
+    for (int i = 0; i < nm; i++) {
+        mx[i] = b->meas->freq[i];   /* read in --unit */
+        mm[i] = to_db(b->meas->mag[i]);
+        mp[i] = b->meas->phase ? b->meas->phase[i] : NAN;
+    }
+    if (b->meas && b->meas->phase) {   /* on the first output's curve, which it is drawn against */
+        fig_unwrap(nm, mp);
+        fig_align_phase(nm, mx, mp, n, fx, pu);
+    }
+    snprintf(mlabel, sizeof mlabel, "measured (%s)", fig_basename(b->meas_path));
+    double width = b->meas ? 1.0 : 1.4;   /* under measured points, a thin line */
+    plot_panel panels[MAX_OUTPUTS + 1];
+    for (int q = 0; q < nkinds; q++) {
+        plot_series *s = ms + row(q, nout + 1);
+        int ns = 0, at_ = 0;
+        char *t = titles[q];
+        at_ = snprintf(t, sizeof titles[q], "%c%s, %s: ", fig_kind_words(kinds[q])[0] - 32, fig_kind_words(kinds[q]) + 1,
+                       fig_kind_axis(kinds[q]));
+        for (int k = 0; k < nout; k++) {
+            if (kind[k] != kinds[q]) continue;
+            s[ns++] = (plot_series){ .label = b->names[k], .n = n, .x = fx, .y = &mdb[row(n, k)], .color = k + 2,
+                                     .width = width };
+            if (at_ < (int)sizeof titles[q])
+                at_ += snprintf(t + at_, sizeof titles[q] - (size_t)at_, "%s%s %s", ns > 1 ? ", " : "", b->names[k], words[k]);
+        }
+        if (b->meas && kinds[q] == kind[0])   /* over the model's line */
+            s[ns++] = (plot_series){ .label = mlabel, .n = nm, .x = mx, .y = mm, .color = PLOT_GREY, .style = PLOT_POINTS,
+                                     .width = 0.8, .thin = 1 };
+        panels[q] = (plot_panel){ .title = t, .xlabel = NULL, .ylabel = "|H| [dB]", .logx = 1, .nseries = ns,
+                                  .series = s };
+    }
+    int np = 0;
+    for (int k = 0; k < nout; k++)
+        ps[np++] = (plot_series){ .label = b->names[k], .n = n, .x = fx, .y = &pu[row(n, k)], .color = k + 2,
+                                  .width = width };
+    if (b->meas && b->meas->phase)
+        ps[np++] = (plot_series){ .label = mlabel, .n = nm, .x = mx, .y = mp, .color = PLOT_GREY, .style = PLOT_POINTS,
+                                  .width = 0.8, .thin = 1 };
+    snprintf(xl, sizeof xl, "frequency [%s]", cli_unit_label(b->o));
+    for (int q = 0; q < nkinds; q++) panels[q].xlabel = xl;
+    panels[nkinds] = (plot_panel){ .title = b->meas && b->meas->phase
+                                                ? "Phase, unwrapped; each model curve starts in (-270, 90] deg, the "
+                                                  "measured one meets its model"
+                                                : "Phase, unwrapped along frequency; each curve starts in (-270, 90] deg",
+                                   .xlabel = xl, .ylabel = "phase [deg]", .logx = 1, .nseries = np, .series = ps };
+    fig_locks_words(b->locks, flex_arm_njoints(b->arm), locks, sizeof locks);
+    fig_angles_words(b->deg, flex_arm_njoints(b->arm), at, sizeof at);
+    snprintf(title, sizeof title, "Response to a torque on joint %d at %s, %s, modal damping %g", b->joint, at, locks,
+             b->zeta);
+    plot_dest d = { .path = path, .title = title };
+    rc = plot_figure(&d, nkinds + 1, panels, err, errlen);
+done:
+    free(buf);
+    free(ms);
+    return rc;
 }
 
 int cmd_bode(int argc, char **argv)
@@ -130,61 +229,14 @@ int cmd_bode(int argc, char **argv)
             goto done;
         }
     if (plot) {
-        /* magnitude and (unwrapped) phase, one series per output, measured sweep on top */
-        plot_series ms[MAX_OUTPUTS + 1], ps[MAX_OUTPUTS + 1];
-        double *fx = malloc((size_t)n * sizeof *fx), *mdb = malloc((size_t)n * (size_t)nout * sizeof *mdb);
-        double *mx = NULL, *mm = NULL, *mp = NULL;
-        int ok = fx && mdb;
-        for (int i = 0; ok && i < n; i++) fx[i] = w[i] * unit;
-        for (int k = 0; ok && k < nout; k++) {
-            double *p = &ph[(size_t)n * (size_t)k], *md = &mdb[(size_t)n * (size_t)k];
-            for (int i = 0; i < n; i++) {
-                md[i] = to_db(mag[(size_t)n * (size_t)k + (size_t)i]);
-                if (i > 0) while (p[i] - p[i - 1] > 180) p[i] -= 360;
-                if (i > 0) while (p[i] - p[i - 1] < -180) p[i] += 360;
-            }
-            ms[k] = (plot_series){ names[k], n, fx, md, k + 2, PLOT_LINE };
-            ps[k] = (plot_series){ names[k], n, fx, p, k + 2, PLOT_LINE };
-        }
-        int nm = nout, np = nout;
-        if (ok && meas) {
-            mx = malloc((size_t)meas->n * sizeof *mx);
-            mm = malloc((size_t)meas->n * sizeof *mm);
-            mp = meas->phase ? malloc((size_t)meas->n * sizeof *mp) : NULL;
-            ok = mx && mm && (!meas->phase || mp);
-            for (int i = 0; ok && i < meas->n; i++) {
-                mx[i] = meas->freq[i];   /* read in --unit */
-                mm[i] = to_db(meas->mag[i]);
-                if (mp) mp[i] = meas->phase[i];
-            }
-            /* drawn first, under the model's curves */
-            if (ok) {
-                memmove(ms + 1, ms, (size_t)nm++ * sizeof *ms);
-                ms[0] = (plot_series){ "measured", meas->n, mx, mm, PLOT_GREY, PLOT_POINTS };
-            }
-            if (ok && mp) {
-                memmove(ps + 1, ps, (size_t)np++ * sizeof *ps);
-                ps[0] = (plot_series){ "measured", meas->n, mx, mp, PLOT_GREY, PLOT_POINTS };
-            }
-        }
-        char title[256], xl[64];
-        snprintf(title, sizeof title, "Bode: response to %s at th = %s deg, zeta = %g%s", input, o.at, zeta,
-                 locks ? ", joints locked" : "");
-        snprintf(xl, sizeof xl, "frequency [%s]", cli_unit_label(&o));
-        plot_panel panels[2] = {
-            { title, xl, "magnitude [dB]", 1, 0, nm, ms, 0 },
-            { "phase", xl, "phase [deg]", 1, 0, np, ps, 0 },
-        };
-        int prc = ok ? plot_panels(plot, 2, panels, err, sizeof err) : (snprintf(err, sizeof err, "out of memory"), -1);
-        free(fx); free(mdb); free(mx); free(mm); free(mp);
-        if (prc) { cli_error("--plot %s", err); goto done; }
+        bode_plot pb = { arm, deg, locks, jin, zeta, nout, names, n, w, unit, mag, ph, meas, measured, &o };
+        if (draw_bode(plot, &pb, err, sizeof err)) { cli_error("--plot %s", err); goto done; }
     }
     if (o.csv) printf("freq,magnitude_db,phase_deg%s\n", nout > 1 ? ",output" : "");
     else printf("%14s %14s %12s%s\n", ident_unit_name(o.unit), "magnitude_db", "phase_deg", nout > 1 ? "  output" : "");
     for (int k = 0; k < nout; k++)
         for (int i = 0; i < n; i++) {
             double m = to_db(mag[(size_t)n * (size_t)k + (size_t)i]), p = ph[(size_t)n * (size_t)k + (size_t)i];
-            if (plot) { while (p > 180) p -= 360; while (p <= -180) p += 360; }   /* unwrapped for the plot */
             if (o.csv) printf("%.10g,%.8g,%.6g%s%s\n", w[i] * unit, m, p, nout > 1 ? "," : "", nout > 1 ? names[k] : "");
             else printf("%14.6g %14.4f %12.3f%s%s\n", w[i] * unit, m, p, nout > 1 ? "  " : "", nout > 1 ? names[k] : "");
         }

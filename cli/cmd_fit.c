@@ -5,6 +5,7 @@
  * prediction; outputs as CSV and a picture. */
 #include "cli.h"
 #include "commands.h"
+#include "figures.h"
 #include "fit_report.h"
 #include "output.h"
 #include "plot.h"
@@ -198,65 +199,12 @@ static void write_residuals(FILE *fp, const ident_data *d, const ident_residual 
             fprintf(fp, ",,,,");
         }
         if (isfinite(r->z)) fprintf(fp, "%.4g", r->z);
-        fprintf(fp, ",%s,", r->flags & IDENT_PEAK_IGNORED ? "ignored" : r->flags & IDENT_PEAK_UNPAIRED ? "unpaired"
-                           : r->flags & IDENT_PEAK_OUTLIER ? "outlier" : "");
+        fprintf(fp, ",%s,", fit_peak_flag(r));
         fio_csv_field(fp, cf.id);
         fputc(',', fp);
         if (p->sigma > 0) fprintf(fp, "%.6g", fit_shown(p->sigma, p->unit, m, omega));
         fputc('\n', fp);
     }
-}
-
-/* Predicted against measured, and relative residuals by configuration, before and after. */
-static int plot_fit(const char *path, const ident_fit *f, const ident_data *d, const cli_model_opts *m, char *err, size_t errlen)
-{
-    int n = ident_data_npeaks(d);
-    double omega = flex_arm_omega(ident_fit_arm(f));
-    const ident_residual *before = ident_fit_residuals(f, 0), *after = ident_fit_residuals(f, 1);
-    double *buf = malloc(7 * (size_t)(n > 0 ? n : 1) * sizeof *buf);
-    if (!buf) { snprintf(err, errlen, "out of memory"); return -1; }
-    double *mx = buf, *pb = buf + n, *pa = buf + 2 * n, *cx = buf + 3 * n, *rb = buf + 4 * n, *ra = buf + 5 * n;
-    double diag[2] = { INFINITY, 0 };
-    for (int k = 0; k < n; k++) {
-        const ident_peak *p = ident_data_peak(d, k);
-        int c = ident_data_peak_config(d, k), pos = 0;
-        ident_config cf;
-        ident_data_config(d, c, &cf);
-        while (cf.peak[pos] != k) pos++;
-        mx[k] = fit_shown(p->freq, p->unit, m, omega);
-        pb[k] = before[k].mode ? fit_shown(before[k].predicted, p->unit, m, omega) : NAN;   /* unpaired: not drawn */
-        pa[k] = after[k].mode ? fit_shown(after[k].predicted, p->unit, m, omega) : NAN;
-        /* residuals at x = configuration number, peaks of one config side by side */
-        cx[k] = c + 1 + 0.5 * ((pos + 0.5) / cf.npeaks - 0.5);
-        rb[k] = before[k].mode ? 100 * before[k].rel : NAN;
-        ra[k] = after[k].mode ? 100 * after[k].rel : NAN;
-        diag[0] = fmin(diag[0], mx[k]);
-        diag[1] = fmax(diag[1], mx[k]);
-    }
-    double dx[2] = { diag[0], diag[1] }, zx[2] = { 0.5, ident_data_nconfigs(d) + 0.5 }, zy[2] = { 0, 0 };
-    char xl[96], yl[96], t1[300];
-    const char *u = cli_unit_label(m);
-    snprintf(xl, sizeof xl, "measured frequency [%s]", u);
-    snprintf(yl, sizeof yl, "predicted [%s]", u);
-    snprintf(t1, sizeof t1, "Fit to %s: predicted against measured", ident_data_source(d));
-    plot_series s1[3] = {
-        { "measured = predicted", 2, dx, dx, PLOT_GREY, PLOT_DASHED },
-        { "before", n, mx, pb, PLOT_R, PLOT_POINTS },
-        { "after", n, mx, pa, PLOT_T, PLOT_POINTS },
-    };
-    plot_series s2[3] = {
-        { NULL, 2, zx, zy, PLOT_GREY, PLOT_DASHED },
-        { "before", n, cx, rb, PLOT_R, PLOT_POINTS },
-        { "after", n, cx, ra, PLOT_T, PLOT_POINTS },
-    };
-    plot_panel panels[2] = {
-        { t1, xl, yl, 0, 0, 3, s1, 1 },
-        { "Relative residuals per configuration (unpaired peaks not shown)",
-          "configuration (in the order of the data file)", "residual [%]", 0, 0, 3, s2, 0 },
-    };
-    int rc = plot_panels(path, 2, panels, err, errlen);
-    free(buf);
-    return rc;
 }
 
 /* ---------------------------------------------------------------- the command */
@@ -411,7 +359,10 @@ int cmd_fit(int argc, char **argv)
     if (!a.quiet) fit_print_report(stdout, f, d, &m);
     rc = EXIT_OK;
     /* the picture first: if it cannot be written, no output file is replaced either */
-    if (a.plot && plot_fit(a.plot, f, d, &m, err, sizeof err)) rc = cli_error("--plot %s", err);
+    if (a.plot) {
+        plot_dest pd = { .path = a.plot };
+        if (fig_fit(&pd, f, d, &m, err, sizeof err)) rc = cli_error("--plot %s", err);
+    }
     if (rc == EXIT_OK && pout.fp) write_params(pout.fp, f);
     if (rc == EXIT_OK && rout.fp) write_residuals(rout.fp, d, ident_fit_residuals(f, 1), &m, omega);
     if (rc == EXIT_OK && pout.fp && cli_out_commit(&pout, err, sizeof err)) rc = cli_error("%s", err);

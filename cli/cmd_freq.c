@@ -3,7 +3,7 @@
  * shape across crossings, docs/model.md, "Frequencies and families"). */
 #include "cli.h"
 #include "commands.h"
-#include "plot.h"
+#include "figures.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -86,37 +86,52 @@ static int keep_mode(freq_run *r, double f, int id, char fam)
     return 0;
 }
 
-/* The path of configurations as a picture: one line per track id, coloured by its family. */
-static int plot_path(const freq_run *r, const char *path, const char *xlabel, char *err, size_t errlen)
+/* The path of configurations as a picture: one line per track id, coloured by its family, its
+ * id written at its end; rigid modes (exact zeros) are not drawn. */
+static int plot_path(const freq_run *r, const char *path, const char *title, const char *xlabel, char *err, size_t errlen)
 {
     int maxid = 0, rc = -1;
     for (int i = 0; i < r->nkept; i++) maxid = r->kid[i] > maxid ? r->kid[i] : maxid;
     plot_series *series = calloc((size_t)maxid + 1, sizeof *series);
+    plot_text *texts = calloc((size_t)maxid + 1, sizeof *texts);
+    char (*ids)[16] = calloc((size_t)maxid + 1, sizeof *ids);
     double *xs = malloc((size_t)r->nkept * sizeof *xs), *fs = malloc((size_t)r->nkept * sizeof *fs);
-    if (!series || !xs || !fs) { snprintf(err, errlen, "out of memory"); goto done; }
+    if (!series || !texts || !ids || !xs || !fs) { snprintf(err, errlen, "out of memory"); goto done; }
+    double x0 = INFINITY, x1 = -INFINITY;
+    for (int i = 0; i < r->nkept; i++) { x0 = fmin(x0, r->kx[i]); x1 = fmax(x1, r->kx[i]); }
+    if (!(x1 > x0)) { x0 -= 0.5; x1 += 0.5; }
     int off = 0, ns = 0, labelled_t = 0, labelled_r = 0;
     for (int id = 1; id <= maxid; id++) {   /* points of one track, in path order */
-        int n = 0, nt = 0;
+        int n = 0, nt = 0, last = -1;
         for (int i = 0; i < r->nkept; i++)
             if (r->kid[i] == id) {
                 xs[off + n] = r->kx[i];
-                fs[off + n++] = r->kf[i];
-                nt += r->kfam[i] == 't';
+                fs[off + n] = r->kf[i] != 0 ? r->kf[i] : NAN;   /* a rigid mode is no line at 0 */
+                if (r->kf[i] != 0) { nt += r->kfam[i] == 't'; last = off + n; }
+                n++;
             }
-        if (n == 0) continue;
+        if (last < 0) continue;
         int t = 2 * nt >= n;
         const char *label = NULL;
         if (t && !labelled_t++) label = "tangential";
         if (!t && !labelled_r++) label = "radial";
-        series[ns++] = (plot_series){ label, n, xs + off, fs + off, t ? PLOT_T : PLOT_R, PLOT_LINE };
+        series[ns] = (plot_series){ .label = label, .n = n, .x = xs + off, .y = fs + off, .color = t ? PLOT_T : PLOT_R,
+                                    .width = 1.4 };
+        snprintf(ids[ns], sizeof ids[ns], "%d", id);
+        texts[ns] = (plot_text){ .x = xs[last] + 0.008 * (x1 - x0), .y = fs[last], .text = ids[ns], .color = t ? PLOT_T : PLOT_R };
+        ns++;
         off += n;
     }
+    if (ns == 0) { snprintf(err, errlen, "%s: no flexible mode to draw (every mode is rigid)", path); goto done; }
     char ylabel[64];
     snprintf(ylabel, sizeof ylabel, "frequency [%s]", cli_unit_label(r->o));
-    plot_panel panel = { "Natural frequencies along the sweep (modes tracked by shape)", xlabel, ylabel, 0, 0, ns, series, 0 };
+    plot_panel panel = { .title = title, .xlabel = xlabel, .ylabel = ylabel, .nseries = ns, .series = series,
+                         .ntexts = ns, .texts = texts, .xmin = x0 - 0.02 * (x1 - x0), .xmax = x1 + 0.07 * (x1 - x0) };
     rc = plot_panels(path, 1, &panel, err, errlen);
 done:
     free(series);
+    free(texts);
+    free(ids);
     free(xs);
     free(fs);
     return rc;
@@ -253,7 +268,7 @@ static int freq_main(int argc, char **argv, int path)
 
     freq_run r = { .o = &o, .keep = plot != NULL };
     int rc = EXIT_OK;
-    char xlabel[96] = "configuration (row of the --configs file)";
+    char xlabel[256] = "configuration (row of the --configs file)", title[512], locks[96];
     if (!(r.arm = cli_load_arm(&o))) return EXIT_USAGE;
     r.njoints = flex_arm_njoints(r.arm);
     r.unit = cli_unit_factor(&o, r.arm);
@@ -261,6 +276,9 @@ static int freq_main(int argc, char **argv, int path)
         rc = cli_error("--lock %s", err);
         goto done;
     }
+    fig_locks_words(r.base_locks, r.njoints, locks, sizeof locks);
+    snprintf(title, sizeof title, "Natural frequencies along the rows of %s, %s (rows may lock more); labels: track ids",
+             o.configs ? fig_basename(o.configs) : "", locks);
     r.ws = flex_ws_new(r.arm);
     if (path) r.tracker = flex_tracker_new(flex_arm_ncoords(r.arm));
     if (!r.ws || (path && !r.tracker)) { rc = cli_error("out of memory"); goto done; }
@@ -278,21 +296,32 @@ static int freq_main(int argc, char **argv, int path)
         if (cli_parse_angles(from, r.njoints, a, err, sizeof err)) { rc = cli_error("--from %s", err); goto done; }
         if (cli_parse_angles(to, r.njoints, b, err, sizeof err)) { rc = cli_error("--to %s", err); goto done; }
         print_header(&r);
-        int moving = -1, nmoving = 0;   /* one joint moving: plot against its angle */
-        for (int j = 0; j < r.njoints; j++)
-            if (a[j] != b[j]) { moving = j; nmoving++; }
-        if (nmoving == 1) snprintf(xlabel, sizeof xlabel, "theta%d [deg]", moving + 1);
-        else snprintf(xlabel, sizeof xlabel, "configuration, from (%s) to (%s) deg", from, to);
+        /* against the angle that moves most (the others move with it, in proportion) */
+        int moving = 0, nmoving = 0;
+        for (int j = 0; j < r.njoints; j++) {
+            nmoving += a[j] != b[j];
+            if (fabs(b[j] - a[j]) > fabs(b[moving] - a[moving])) moving = j;
+        }
+        int len = snprintf(xlabel, sizeof xlabel, "theta%d [deg]", moving + 1);
+        for (int j = 0, k = 0; j < r.njoints && nmoving > 1 && len < (int)sizeof xlabel; j++)
+            if (j != moving && a[j] != b[j])
+                len += snprintf(xlabel + len, sizeof xlabel - (size_t)len, "%s theta%d from %g to %g", k++ ? "," : "; with it",
+                                j + 1, a[j], b[j]);
+        char wa[160], wb[160];
+        fig_angles_words(a, r.njoints, wa, sizeof wa);
+        fig_angles_words(b, r.njoints, wb, sizeof wb);
+        snprintf(title, sizeof title, "Natural frequencies from %s to %s, %s; modes tracked by shape, labels: track ids", wa,
+                 wb, locks);
         for (long i = 0; i < n && rc == EXIT_OK; i++) {
             double deg[FLEX_MAX_JOINTS], s = (double)i / (double)(n - 1);
             char id[24];
             for (int j = 0; j < r.njoints; j++) deg[j] = a[j] + s * (b[j] - a[j]);
-            r.x = nmoving == 1 ? deg[moving] : (double)(i + 1);
+            r.x = nmoving ? deg[moving] : (double)(i + 1);
             snprintf(id, sizeof id, "%ld", i + 1);
             rc = run_config(&r, id, deg, 0);
         }
     }
-    if (rc == EXIT_OK && plot && plot_path(&r, plot, xlabel, err, sizeof err)) rc = cli_error("--plot %s", err);
+    if (rc == EXIT_OK && plot && plot_path(&r, plot, title, xlabel, err, sizeof err)) rc = cli_error("--plot %s", err);
     if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the output failed");
 done:
     free(r.kx);

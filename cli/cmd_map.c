@@ -3,7 +3,8 @@
  * first th3, then along th3 from each of those). */
 #include "cli.h"
 #include "commands.h"
-#include "plot.h"
+#include "figures.h"
+#include "map.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -38,6 +39,16 @@ static int parse_range(const char *opt, const char *s, double *a, double *b, lon
     return 0;
 }
 
+/* "th1 = 0 deg" (the joints other than 2 and 3 as --at gives them). */
+static const char *other_joints(const double *deg, int nj, char *buf, size_t len)
+{
+    size_t at = 0;
+    buf[0] = '\0';
+    for (int j = 0; j < nj && at < len; j++)
+        if (j != 1 && j != 2) at += (size_t)snprintf(buf + at, len - at, "%stheta%d = %g deg", at ? ", " : "", j + 1, deg[j]);
+    return buf;
+}
+
 /* The frequency the map shows at the current evaluation (NAN if there is none). */
 static double pick(const flex_ws *ws, long mode, long track, const int *ids, char family)
 {
@@ -53,6 +64,57 @@ static double pick(const flex_ws *ws, long mode, long track, const int *ids, cha
         if (++k == mode) return f[m];
     }
     return NAN;
+}
+
+int map_grid(const flex_arm *arm, const map_what *w, double *deg, long n2, const double *x, long n3, const double *y,
+             double unit, double *z)
+{
+    int rc = EXIT_USAGE, nj = flex_arm_njoints(arm), ids[FLEX_MAX_COORDS];
+    double th[FLEX_MAX_JOINTS], d2 = deg[1], d3 = deg[2];
+    flex_ws *ws = flex_ws_new(arm);
+    flex_tracker *col = flex_tracker_new(flex_arm_ncoords(arm)), *row = flex_tracker_new(flex_arm_ncoords(arm));
+    if (!ws || !col || !row) { cli_error("out of memory"); goto done; }
+    if (flex_ws_set_locks(ws, w->locks) != FLEX_OK) { cli_error("%s", flex_ws_errmsg(ws)); goto done; }
+    unsigned want = w->track ? FLEX_WANT_SHAPES : 0;
+    for (long i = 0; i < n2; i++)
+        for (long j = 0; j < n3; j++) {
+            deg[1] = x[i];
+            deg[2] = y[j];
+            for (int k = 0; k < nj; k++) th[k] = cli_rad(deg[k]);
+            if (flex_eval(ws, th, want) != FLEX_OK) {
+                rc = cli_fail(EXIT_COMPUTE, "th2 = %g, th3 = %g: %s", x[i], y[j], flex_ws_errmsg(ws));
+                goto done;
+            }
+            /* the column carries the ids down th2; each row branches from it */
+            if (w->track && (j == 0 ? flex_tracker_step(col, ws, ids) || flex_tracker_copy(row, col)
+                                    : flex_tracker_step(row, ws, ids))) {
+                rc = cli_fail(EXIT_COMPUTE, "th2 = %g, th3 = %g: mode tracking failed", x[i], y[j]);
+                goto done;
+            }
+            z[i + n2 * j] = pick(ws, w->mode, w->track, ids, w->family) * unit;
+        }
+    rc = EXIT_OK;
+done:
+    deg[1] = d2;
+    deg[2] = d3;
+    flex_tracker_free(col);
+    flex_tracker_free(row);
+    flex_ws_free(ws);
+    return rc;
+}
+
+void map_title(const map_what *w, const double *deg, int njoints, char *buf, size_t len)
+{
+    char what[96], lk[96], at[160];
+    if (w->track) snprintf(what, sizeof what, "Mode with track id %ld (followed by shape)", w->track);
+    else if (w->mode == 1) snprintf(what, sizeof what, "Lowest flexible mode");
+    else snprintf(what, sizeof what, "Flexible mode %ld", w->mode);
+    fig_locks_words(w->locks, njoints, lk, sizeof lk);
+    other_joints(deg, njoints, at, sizeof at);
+    snprintf(buf, len, "%s, %s, over (theta2, theta3)%s%s, %s", what,
+             w->track ? "either family" : w->family == 't' ? "tangential family" : w->family == 'r' ? "radial family"
+                                                                                          : "both families",
+             at[0] ? "; the other joints at " : "", at, lk);
 }
 
 typedef struct {
@@ -110,15 +172,11 @@ int cmd_map(int argc, char **argv)
     flex_arm *arm = cli_load_arm(&o);
     if (!arm) return EXIT_USAGE;
     int rc = EXIT_USAGE, nj = flex_arm_njoints(arm);
-    double deg[FLEX_MAX_JOINTS] = { 0 }, th[FLEX_MAX_JOINTS], *x = NULL, *y = NULL, *z = NULL;
-    unsigned locks = 0;
-    int ids[FLEX_MAX_COORDS];
-    flex_ws *ws = flex_ws_new(arm);
-    flex_tracker *col = flex_tracker_new(flex_arm_ncoords(arm)), *row = flex_tracker_new(flex_arm_ncoords(arm));
-    if (!ws || !col || !row) { cli_error("out of memory"); goto done; }
+    double deg[FLEX_MAX_JOINTS] = { 0 }, *x = NULL, *y = NULL, *z = NULL;
+    map_what what = { .mode = mode, .track = track, .family = family };
     if (nj < 3) { cli_error("map: the arm has %d joints; the map varies joints 2 and 3", nj); goto done; }
     if (o.at && cli_parse_angles(o.at, nj, deg, err, sizeof err)) { cli_error("--at %s", err); goto done; }
-    if (o.lock && fio_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
+    if (o.lock && fio_parse_locks(o.lock, nj, &what.locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
     double unit = cli_unit_factor(&o, arm);
     x = malloc((size_t)n2 * sizeof *x);
     y = malloc((size_t)n3 * sizeof *y);
@@ -126,32 +184,12 @@ int cmd_map(int argc, char **argv)
     if (!x || !y || !z) { cli_error("out of memory"); goto done; }
     for (long i = 0; i < n2; i++) x[i] = a2 + (b2 - a2) * (double)i / (double)(n2 - 1);
     for (long j = 0; j < n3; j++) y[j] = a3 + (b3 - a3) * (double)j / (double)(n3 - 1);
-    if (flex_ws_set_locks(ws, locks) != FLEX_OK) { cli_error("%s", flex_ws_errmsg(ws)); goto done; }
-    unsigned want = track ? FLEX_WANT_SHAPES : 0;
-    for (long i = 0; i < n2; i++)
-        for (long j = 0; j < n3; j++) {
-            deg[1] = x[i];
-            deg[2] = y[j];
-            for (int k = 0; k < nj; k++) th[k] = cli_rad(deg[k]);
-            if (flex_eval(ws, th, want) != FLEX_OK) {
-                rc = cli_fail(EXIT_COMPUTE, "th2 = %g, th3 = %g: %s", x[i], y[j], flex_ws_errmsg(ws));
-                goto done;
-            }
-            /* the column carries the ids down th2; each row branches from it */
-            if (track && (j == 0 ? flex_tracker_step(col, ws, ids) || flex_tracker_copy(row, col)
-                                 : flex_tracker_step(row, ws, ids))) {
-                rc = cli_fail(EXIT_COMPUTE, "th2 = %g, th3 = %g: mode tracking failed", x[i], y[j]);
-                goto done;
-            }
-            z[i + n2 * j] = pick(ws, mode, track, ids, family) * unit;
-        }
-    const char *what_unit = cli_unit_label(&o);
+    if ((rc = map_grid(arm, &what, deg, n2, x, n3, y, unit, z)) != EXIT_OK) goto done;
+    rc = EXIT_USAGE;
     if (plot) {
-        char title[160], zl[96];
-        if (track) snprintf(title, sizeof title, "Workspace map: tracked mode %ld", track);
-        else snprintf(title, sizeof title, "Workspace map: flexible mode %ld%s%s", mode, family ? " of family " : "",
-                      family == 't' ? "t" : family == 'r' ? "r" : "");
-        snprintf(zl, sizeof zl, "frequency [%s]", what_unit);
+        char title[512], zl[96];
+        map_title(&what, deg, nj, title, sizeof title);
+        snprintf(zl, sizeof zl, "frequency [%s]", cli_unit_label(&o));
         if (plot_map(plot, title, "theta2 [deg]", "theta3 [deg]", zl, (int)n2, (int)n3, x, y, z, err, sizeof err)) {
             cli_error("--plot %s", err);
             goto done;
@@ -174,9 +212,6 @@ done:
     free(x);
     free(y);
     free(z);
-    flex_tracker_free(col);
-    flex_tracker_free(row);
-    flex_ws_free(ws);
     flex_arm_free(arm);
     return rc;
 }

@@ -193,8 +193,7 @@ static void print_residual_table(FILE *fp, const ident_data *d, const ident_resi
     }
 }
 
-/* RMS relative residual of the paired peaks of one config; NAN if none. */
-static double config_rms(const ident_config *cf, const ident_residual *res, int *paired)
+double fit_config_rms(const ident_config *cf, const ident_residual *res, int *paired)
 {
     double s = 0;
     *paired = 0;
@@ -211,6 +210,49 @@ static void print_summary(FILE *fp, const char *what, const ident_summary *s)
     fprintf(fp, " over %d paired peaks; %d unpaired", s->paired, s->unpaired);
     if (s->ignored) fprintf(fp, "; %d ignored", s->ignored);
     fprintf(fp, "; cost %.6g\n", s->cost);
+}
+
+const char *fit_peak_flag(const ident_residual *r)
+{
+    return r->flags & IDENT_PEAK_IGNORED ? "ignored" : r->flags & IDENT_PEAK_UNPAIRED ? "unpaired"
+           : r->flags & IDENT_PEAK_OUTLIER ? "outlier" : "";
+}
+
+const char *fit_interval_kind(const ident_fit *f)
+{
+    ident_fit_summary s;
+    ident_fit_get_summary(f, &s);
+    int profiled = 0;
+    for (int j = 0; j < ident_fit_nfree(f); j++) {
+        ident_param p;
+        ident_fit_param(f, j, &p);
+        profiled |= p.profiled;
+    }
+    return profiled ? "profile likelihood"
+           : s.has_sigma ? "normal quantile, sigma taken as known" : "t-quantile at the residual degrees of freedom";
+}
+
+void fit_format_interval(const ident_param *p, char *buf, size_t len)
+{
+    if (isfinite(p->ci_low) && isfinite(p->ci_high))
+        snprintf(buf, len, "%s%.4g, %.4g%s", p->ci_open & 1 ? "(" : "[", p->ci_low, p->ci_high, p->ci_open & 2 ? ")" : "]");
+    else snprintf(buf, len, "-");
+}
+
+const char *fit_likelihood_formula(const ident_fit *f)
+{
+    ident_fit_summary s;
+    ident_fit_get_summary(f, &s);
+    return s.has_sigma ? "exp(-(chi2 - chi2_best) / 2)" : "(S_best / S)^(n/2), n the peaks taking part";
+}
+
+static void print_goodness(FILE *fp, const ident_fit *f, const ident_fit_summary *s);
+
+void fit_print_goodness(FILE *fp, const ident_fit *f)
+{
+    ident_fit_summary s;
+    ident_fit_get_summary(f, &s);
+    print_goodness(fp, f, &s);
 }
 
 static void print_goodness(FILE *fp, const ident_fit *f, const ident_fit_summary *s)
@@ -233,15 +275,14 @@ static void print_goodness(FILE *fp, const ident_fit *f, const ident_fit_summary
 
 static void print_parameters(FILE *fp, const ident_fit *f, const ident_fit_summary *s)
 {
-    int nf = ident_fit_nfree(f), profiled = 0, open = 0;
+    int nf = ident_fit_nfree(f), open = 0;
+    (void)s;
     for (int j = 0; j < nf; j++) {
         ident_param p;
         ident_fit_param(f, j, &p);
-        profiled |= p.profiled;
         open |= p.ci_open;
     }
-    fprintf(fp, "\nParameters (95%% intervals: %s)\n", profiled ? "profile likelihood"
-            : s->has_sigma ? "normal quantile, sigma taken as known" : "t-quantile at the residual degrees of freedom");
+    fprintf(fp, "\nParameters (95%% intervals: %s)\n", fit_interval_kind(f));
     fprintf(fp, "%-8s %14s %12s %8s %27s %12s %12s %12s\n", "name", "value", "stderr", "rel_se", "95% interval", "initial",
             "lower", "upper");
     for (int j = 0; j < nf; j++) {
@@ -250,11 +291,9 @@ static void print_parameters(FILE *fp, const ident_fit *f, const ident_fit_summa
         fprintf(fp, "%-8s %14.8g ", p.name, p.value);
         if (isfinite(p.se)) fprintf(fp, "%12.4g %7.1f%% ", p.se, 100 * p.rel_se);
         else fprintf(fp, "%12s %8s ", "undetermined", "-");
-        if (isfinite(p.ci_low) && isfinite(p.ci_high)) {
-            char iv[64];
-            snprintf(iv, sizeof iv, "%s%.4g, %.4g%s", p.ci_open & 1 ? "(" : "[", p.ci_low, p.ci_high, p.ci_open & 2 ? ")" : "]");
-            fprintf(fp, "%27s", iv);
-        } else fprintf(fp, "%27s", "-");
+        char iv[64];
+        fit_format_interval(&p, iv, sizeof iv);
+        fprintf(fp, "%27s", iv);
         fprintf(fp, " %12.6g %12.6g %12.6g\n", p.initial, p.lower, p.upper);
     }
     if (open) fprintf(fp, "an end written ( or ) reached the bound before the cost rose far enough: the data do not close it\n");
@@ -278,8 +317,7 @@ static void print_basins(FILE *fp, const ident_fit *f, const ident_fit_summary *
         fputc('\n', fp);
     }
     if (nb > 8) fprintf(fp, "(and %d more, each worse)\n", nb - 8);
-    fprintf(fp, "likelihood ratio = L(minimum) / L(best) = %s\n",
-            s->has_sigma ? "exp(-(chi2 - chi2_best) / 2)" : "(S_best / S)^(n/2), n the peaks taking part");
+    fprintf(fp, "likelihood ratio = L(minimum) / L(best) = %s\n", fit_likelihood_formula(f));
     if (s->unconverged) fprintf(fp, "%d start%s ended without converging (maxeval reached or the model failed): not counted\n",
                                 s->unconverged, s->unconverged > 1 ? "s" : "");
 }
@@ -298,7 +336,7 @@ static void print_cv(FILE *fp, const ident_fit *f, const ident_data *d)
         ident_fit_cv_fold(f, c, &fold);
         int p0;
         fprintf(fp, "%-12s %5d", cf.id, fold.peaks);
-        print_pct(fp, config_rms(&cf, in_fit, &p0));
+        print_pct(fp, fit_config_rms(&cf, in_fit, &p0));
         print_pct(fp, fold.rms);
         if (fold.failed) fprintf(fp, " %9s\n", "failed");
         else fprintf(fp, " %9d\n", fold.unpaired);
@@ -359,7 +397,7 @@ void fit_print_report(FILE *fp, const ident_fit *f, const ident_data *d, const c
         ident_config cf;
         ident_data_config(d, c, &cf);
         int p0, p1;
-        double b = config_rms(&cf, before, &p0), a = config_rms(&cf, after, &p1);
+        double b = fit_config_rms(&cf, before, &p0), a = fit_config_rms(&cf, after, &p1);
         fprintf(fp, "%-12s %5d %6d", cf.id, cf.npeaks, p0);
         print_pct(fp, b);
         fprintf(fp, " %6d", p1);

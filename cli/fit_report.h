@@ -19,4 +19,19 @@ void fit_print_report(FILE *fp, const ident_fit *f, const ident_data *d, const c
 /* One diagnosis in words (no leading "- ", no newline). */
 void fit_print_diag(FILE *fp, const ident_fit *f, const ident_diag *g);
 
+/* The pieces the text report and the HTML report share. */
+/* RMS relative residual of the paired peaks of one configuration (NAN if none); *paired their number. */
+double fit_config_rms(const ident_config *cf, const ident_residual *res, int *paired);
+/* The flag of a peak in words: "ignored", "unpaired", "outlier" or "". */
+const char *fit_peak_flag(const ident_residual *r);
+/* How the 95% intervals were made ("profile likelihood", ...). */
+const char *fit_interval_kind(const ident_fit *f);
+/* A parameter's interval as the report writes it ("[0.6651, 1.149]", "(" or ")" at an end the
+ * data do not close, "-" when not determined). */
+void fit_format_interval(const ident_param *p, char *buf, size_t len);
+/* The goodness-of-fit lines (chi-square or residual scale, the loss, the outlier test). */
+void fit_print_goodness(FILE *fp, const ident_fit *f);
+/* How the minima's likelihood ratio is defined, in words. */
+const char *fit_likelihood_formula(const ident_fit *f);
+
 #endif

@@ -57,6 +57,7 @@ static int distance(const char *a, const char *b)
 int main(int argc, char **argv)
 {
     if (argc < 2) { usage(stderr); return EXIT_USAGE; }
+    cli_set_command_line(argc, argv);
     const char *w = argv[1];
     if (strcmp(w, "--help") == 0 || strcmp(w, "-h") == 0 || strcmp(w, "help") == 0) {
         usage(stdout);

@@ -16,8 +16,6 @@ typedef PLINT PLBOOL;
 enum {
     PA_POSITION_LEFT = 0x1, PA_POSITION_RIGHT = 0x2, PA_POSITION_TOP = 0x4, PA_POSITION_BOTTOM = 0x8,
     PA_POSITION_INSIDE = 0x10, PA_POSITION_OUTSIDE = 0x20, PA_POSITION_VIEWPORT = 0x40, PA_POSITION_SUBPAGE = 0x80,
-    PA_LEGEND_NONE = 0x1, PA_LEGEND_COLOR_BOX = 0x2, PA_LEGEND_LINE = 0x4, PA_LEGEND_SYMBOL = 0x8,
-    PA_LEGEND_TEXT_LEFT = 0x10, PA_LEGEND_BACKGROUND = 0x20, PA_LEGEND_BOUNDING_BOX = 0x40, PA_LEGEND_ROW_MAJOR = 0x80,
     PA_COLORBAR_LABEL_RIGHT = 0x2, PA_COLORBAR_SHADE = 0x20, PA_COLORBAR_SHADE_LABEL = 0x400
 };
 
@@ -35,23 +33,15 @@ enum {
     X(void, plcol0, (PLINT icol0))                                                                 \
     X(void, plbox, (const char *xopt, PLFLT xtick, PLINT nxsub, const char *yopt, PLFLT ytick,     \
                     PLINT nysub))                                                                  \
-    X(void, pllab, (const char *xlabel, const char *ylabel, const char *tlabel))                   \
-    X(void, plpoin, (PLINT n, const PLFLT *x, const PLFLT *y, PLINT code))                         \
-    X(void, plstring, (PLINT n, const PLFLT *x, const PLFLT *y, const char *string))               \
     X(void, pllsty, (PLINT lin))                                                                   \
     X(void, plwidth, (PLFLT width))                                                                \
     X(void, plline, (PLINT n, const PLFLT *x, const PLFLT *y))                                     \
-    X(void, pllegend, (PLFLT *p_legend_width, PLFLT *p_legend_height, PLINT opt, PLINT position,   \
-                       PLFLT x, PLFLT y, PLFLT plot_width, PLINT bg_color, PLINT bb_color,         \
-                       PLINT bb_style, PLINT nrow, PLINT ncolumn, PLINT nlegend,                   \
-                       const PLINT *opt_array, PLFLT text_offset, PLFLT text_scale,                \
-                       PLFLT text_spacing, PLFLT text_justification, const PLINT *text_colors,     \
-                       const char *const *text, const PLINT *box_colors, const PLINT *box_patterns, \
-                       const PLFLT *box_scales, const PLFLT *box_line_widths,                      \
-                       const PLINT *line_colors, const PLINT *line_styles,                         \
-                       const PLFLT *line_widths, const PLINT *symbol_colors,                       \
-                       const PLFLT *symbol_scales, const PLINT *symbol_numbers,                    \
-                       const char *const *symbols))                                                \
+    X(void, plmtex, (const char *side, PLFLT disp, PLFLT pos, PLFLT just, const char *text))        \
+    X(void, plptex, (PLFLT x, PLFLT y, PLFLT dx, PLFLT dy, PLFLT just, const char *text))         \
+    X(void, plgchr, (PLFLT *p_def, PLFLT *p_ht))                                                   \
+    X(void, plgspa, (PLFLT *xmin, PLFLT *xmax, PLFLT *ymin, PLFLT *ymax))                          \
+    X(void, plscmap0n, (PLINT ncol0))                                                              \
+    X(void, plcol1, (PLFLT col1))                                                                  \
     X(void, pladv, (PLINT page))                                                                   \
     X(void, plvpor, (PLFLT xmin, PLFLT xmax, PLFLT ymin, PLFLT ymax))                              \
     X(void, plscmap1l, (PLBOOL itype, PLINT npts, const PLFLT *intensity, const PLFLT *coord1,     \
