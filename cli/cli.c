@@ -36,37 +36,33 @@ int cli_fail(int status, const char *fmt, ...)
 
 void cli_print_version(FILE *fp) { fprintf(fp, "flexid %s (model library %s)\n", FLEX_VERSION, flex_version()); }
 
-static int saved_argc;
-static char **saved_argv;
+/* quoted when it is recorded: getopt_long reorders argv afterwards */
+static char command_line[8192];
 
 void cli_set_command_line(int argc, char **argv)
 {
-    saved_argc = argc;
-    saved_argv = argv;
-}
-
-void cli_command_line(char *buf, size_t len)
-{
-    size_t at = 0;
-    buf[0] = '\0';
-    for (int i = 0; i < saved_argc && at + 4 < len; i++) {
-        const char *a = saved_argv[i];
+    size_t at = 0, len = sizeof command_line;
+    command_line[0] = '\0';
+    for (int i = 0; i < argc && at + 4 < len; i++) {
+        const char *a = argv[i];
         /* quoted only when the shell would otherwise split or expand it */
         int plain = *a != '\0' && strspn(a, "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-+=.,/:@%") == strlen(a);
-        if (i) buf[at++] = ' ';
-        if (plain) at += (size_t)snprintf(buf + at, len - at, "%s", a);
+        if (i) command_line[at++] = ' ';
+        if (plain) at += (size_t)snprintf(command_line + at, len - at, "%s", a);
         else {
-            buf[at++] = '\'';
+            command_line[at++] = '\'';
             for (; *a && at + 6 < len; a++) {
-                if (*a == '\'') { memcpy(buf + at, "'\\''", 4); at += 4; }
-                else buf[at++] = *a;
+                if (*a == '\'') { memcpy(command_line + at, "'\\''", 4); at += 4; }
+                else command_line[at++] = *a;
             }
-            buf[at++] = '\'';
+            command_line[at++] = '\'';
         }
         if (at >= len) at = len - 1;
-        buf[at] = '\0';
+        command_line[at] = '\0';
     }
 }
+
+void cli_command_line(char *buf, size_t len) { snprintf(buf, len, "%s", command_line); }
 
 /* ---------------------------------------------------------------- options */
 

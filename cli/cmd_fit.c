@@ -9,6 +9,7 @@
 #include "fit_report.h"
 #include "output.h"
 #include "plot.h"
+#include "report.h"
 
 #include <math.h>
 #include <nlopt.h>
@@ -24,6 +25,7 @@ static const char fit_usage[] =
     "                  [--loss l2|soft_l1|huber|cauchy] [--loss-scale S] [--unpaired-cost C]\n"
     "                  [--cv] [--profile] [--bootstrap N] [--evaluate] [--params-in FILE]\n"
     "                  [--quiet] [--params-out FILE] [--residuals-out FILE] [--plot FILE]\n"
+    "                  [--report FILE.html]\n"
     "\n"
     "Fits the free parameters so that the model's frequencies match measured peaks (CSV\n"
     "config,theta1_deg,theta2_deg,theta3_deg,family,freq[,sigma][,lock][,mode][,unit]; `-` =\n"
@@ -60,16 +62,19 @@ static const char fit_usage[] =
     "                     mode_label,z,flag,test,sigma (flag: ignored, unpaired or outlier)\n"
     "  --plot F.svg|F.png predicted against measured, and the residuals per configuration,\n"
     "                     before and after the fit\n"
+    "  --report F.html    the calibration report: one self-contained HTML file (inline\n"
+    "                     pictures, no external resource) with everything the text report\n"
+    "                     says, the pictures, and the command that made it\n"
     "\n"
     "Exit status 0 fitted, 1 no finite point found, 2 bad input. Ctrl-C stops the search and\n"
     "reports the best point found so far.\n";
 
 enum { OPT_FREE = 2300, OPT_BOUND, OPT_STARTS, OPT_SEED, OPT_ALGO, OPT_THREADS, OPT_MAXEVAL,
        OPT_CV, OPT_QUIET, OPT_PARAMS_OUT, OPT_RESID_OUT, OPT_PLOT, OPT_LOSS, OPT_LOSS_SCALE, OPT_UNPAIRED,
-       OPT_PROFILE, OPT_BOOTSTRAP, OPT_EVALUATE };
+       OPT_PROFILE, OPT_BOOTSTRAP, OPT_EVALUATE, OPT_REPORT };
 
 typedef struct {
-    const char *free_list, *algo, *params_out, *resid_out, *plot;
+    const char *free_list, *algo, *params_out, *resid_out, *plot, *report;
     const char *bounds[IDENT_MAX_FREE * 2];
     int nbounds, cv, quiet, threads, profile, evaluate;
     long starts, maxeval, bootstrap;
@@ -103,6 +108,12 @@ static void show_progress(void *ctx, int done, int total, double best)
 }
 
 /* ---------------------------------------------------------------- options */
+
+static int ends_with(const char *s, const char *suffix)
+{
+    size_t n = strlen(s), k = strlen(suffix);
+    return n >= k && strcmp(s + n - k, suffix) == 0;
+}
 
 static int fit_option(void *ctx, int id, const char *arg)
 {
@@ -148,6 +159,10 @@ static int fit_option(void *ctx, int id, const char *arg)
     case OPT_UNPAIRED:
         if (fio_parse_double(arg, &a->unpaired) || !(a->unpaired >= 0))
             return cli_error("--unpaired-cost %s: a number >= 0", arg);
+        return 0;
+    case OPT_REPORT:
+        if (!ends_with(arg, ".html")) return cli_error("--report %s: a report file must end in .html", arg);
+        a->report = arg;
         return 0;
     case OPT_PROFILE: a->profile = 1; return 0;
     case OPT_EVALUATE: a->evaluate = 1; return 0;
@@ -209,12 +224,6 @@ static void write_residuals(FILE *fp, const ident_data *d, const ident_residual 
 
 /* ---------------------------------------------------------------- the command */
 
-static int ends_with(const char *s, const char *suffix)
-{
-    size_t n = strlen(s), k = strlen(suffix);
-    return n >= k && strcmp(s + n - k, suffix) == 0;
-}
-
 /* "--bound NAME=LOWER:UPPER" into its parts; 0 ok, EXIT_USAGE after a message. */
 static int parse_bound(const char *b, char *name, size_t namelen, double *lo, double *hi)
 {
@@ -244,6 +253,7 @@ int cmd_fit(int argc, char **argv)
         { "loss", required_argument, NULL, OPT_LOSS }, { "loss-scale", required_argument, NULL, OPT_LOSS_SCALE },
         { "unpaired-cost", required_argument, NULL, OPT_UNPAIRED }, { "profile", no_argument, NULL, OPT_PROFILE },
         { "bootstrap", required_argument, NULL, OPT_BOOTSTRAP }, { "evaluate", no_argument, NULL, OPT_EVALUATE },
+        { "report", required_argument, NULL, OPT_REPORT },
         { NULL, 0, NULL, 0 }
     };
     static const cli_command cmd = { "fit", fit_usage, CO_ARM | CO_SET | CO_UNIT, options, fit_option, 0, 1 };
@@ -337,6 +347,11 @@ int cmd_fit(int argc, char **argv)
     /* outputs opened before the work: an unwritable path fails early */
     if (a.params_out && cli_out_open(&pout, a.params_out, err, sizeof err)) { cli_error("%s", err); goto done; }
     if (a.resid_out && cli_out_open(&rout, a.resid_out, err, sizeof err)) { cli_error("%s", err); goto done; }
+    if (a.report) {   /* the report is written at the end, whole: here only whether it can be */
+        cli_out probe;
+        if (cli_out_open(&probe, a.report, err, sizeof err)) { cli_error("--report %s", err); goto done; }
+        cli_out_abort(&probe);
+    }
 
     struct sigaction sa = { 0 };
     sa.sa_handler = on_sigint;
@@ -362,6 +377,11 @@ int cmd_fit(int argc, char **argv)
     if (a.plot) {
         plot_dest pd = { .path = a.plot };
         if (fig_fit(&pd, f, d, &m, err, sizeof err)) rc = cli_error("--plot %s", err);
+    }
+    if (rc == EXIT_OK && a.report) {
+        report_fit_input ri = { .fit = f, .data = d, .model = &m, .data_path = data_path,
+                                .spec_path = spec_given ? input : NULL };
+        if (report_fit(a.report, &ri, err, sizeof err)) rc = cli_error("--report %s", err);
     }
     if (rc == EXIT_OK && pout.fp) write_params(pout.fp, f);
     if (rc == EXIT_OK && rout.fp) write_residuals(rout.fp, d, ident_fit_residuals(f, 1), &m, omega);

@@ -307,16 +307,24 @@ int fig_singular_values(plot_dest *dest, const ident_fit *f, char *err, size_t e
     if (sv[nf - 1] > 0) snprintf(title, sizeof title, "Singular values of d(residual)/d(ln p): condition number %.3g",
                                  sv[0] / sv[nf - 1]);
     else snprintf(title, sizeof title, "Singular values of d(residual)/d(ln p): some are zero (not determined)");
+    /* the range of the values; the threshold in it only when a value comes near it */
+    double lo = INFINITY, hi = 0;
+    for (int j = 0; j < nf; j++)
+        if (sv[j] > 0) { lo = fmin(lo, sv[j]); hi = fmax(hi, sv[j]); }
+    if (!(hi > 0)) { lo = 1e-7; hi = 1; }
+    double ymin = fmin(lo / 4, ty[0] < lo / 4 && ty[0] > lo / 100 ? ty[0] / 2 : lo / 4), ymax = hi * 2.5;
+    int shown = ty[0] >= ymin;
     plot_series s[3] = {
-        { .label = "1e-6 of the largest: below it, not determined", .n = 2, .x = tx, .y = ty, .color = PLOT_GREY,
-          .style = PLOT_DASHED },
+        { .label = shown ? "1e-6 of the largest: below it, not determined"
+                         : "threshold 1e-6 of the largest: far below",
+          .n = shown ? 2 : 0, .x = tx, .y = ty, .color = PLOT_GREY, .style = PLOT_DASHED },
         { .label = "singular value", .n = nf, .x = x, .y = y, .color = PLOT_T, .style = PLOT_POINTS, .filled = 1 },
         { .label = "zero (bottom edge)", .n = nf, .x = x, .y = yz, .color = PLOT_R, .style = PLOT_POINTS,
           .mark = PLOT_MARK_CROSS, .clamp = 2 },
     };
     plot_panel p = { .title = title, .xlabel = "direction (largest first)", .ylabel = "singular value", .logy = 1,
                      .nseries = 3, .series = s, .nticks = nf, .ticks = ticks, .ntexts = nf, .texts = texts,
-                     .xmin = 0.4, .xmax = nf + 0.6 };
+                     .xmin = 0.4, .xmax = nf + 0.6, .ymin = ymin, .ymax = ymax };
     if (dest->width <= 0) dest->width = 900;
     if (dest->height <= 0) dest->height = 440;
     return plot_figure(dest, 1, &p, err, errlen);

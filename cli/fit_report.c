@@ -246,20 +246,12 @@ const char *fit_likelihood_formula(const ident_fit *f)
     return s.has_sigma ? "exp(-(chi2 - chi2_best) / 2)" : "(S_best / S)^(n/2), n the peaks taking part";
 }
 
-static void print_goodness(FILE *fp, const ident_fit *f, const ident_fit_summary *s);
-
 void fit_print_goodness(FILE *fp, const ident_fit *f)
 {
-    ident_fit_summary s;
-    ident_fit_get_summary(f, &s);
-    print_goodness(fp, f, &s);
-}
-
-static void print_goodness(FILE *fp, const ident_fit *f, const ident_fit_summary *s)
-{
+    ident_fit_summary sum, *s = &sum;
+    ident_fit_get_summary(f, s);
     double scale;
     ident_loss loss = ident_fit_get_loss(f, &scale);
-    fprintf(fp, "\nGoodness of fit\n");
     if (s->has_sigma && s->dof > 0)
         fprintf(fp, "chi-square %.4g at %d degrees of freedom: chi2/dof %.3g, p = %.3g (the chance of a worse fit from "
                     "noise of the given sigma alone)\n", s->chi2, s->dof, s->chi2 / s->dof, s->chi2_p);
@@ -404,7 +396,8 @@ void fit_print_report(FILE *fp, const ident_fit *f, const ident_data *d, const c
         print_pct(fp, a);
         fprintf(fp, "%s\n", ident_fit_config_flagged(f, c) ? "  stands out" : "");
     }
-    print_goodness(fp, f, &s);
+    fprintf(fp, "\nGoodness of fit\n");
+    fit_print_goodness(fp, f);
     print_parameters(fp, f, &s);
     const double *corr = ident_fit_correlations(f), *sv = ident_fit_singular_values(f);
     fprintf(fp, "\nCorrelations (of the determined parameters)\n%-8s", "");

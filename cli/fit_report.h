@@ -29,7 +29,8 @@ const char *fit_interval_kind(const ident_fit *f);
 /* A parameter's interval as the report writes it ("[0.6651, 1.149]", "(" or ")" at an end the
  * data do not close, "-" when not determined). */
 void fit_format_interval(const ident_param *p, char *buf, size_t len);
-/* The goodness-of-fit lines (chi-square or residual scale, the loss, the outlier test). */
+/* The goodness-of-fit lines (chi-square or residual scale, the loss, the outlier test), each
+ * ending in a newline. */
 void fit_print_goodness(FILE *fp, const ident_fit *f);
 /* How the minima's likelihood ratio is defined, in words. */
 const char *fit_likelihood_formula(const ident_fit *f);

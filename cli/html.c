@@ -51,8 +51,8 @@ static const char style[] =
     "tr.outlier td{background:#fde0dc}tr.unpaired td{background:#fff2c6}tr.ignored td{color:#777}"
     "tr.standsout td{background:#fde0dc}tr.best td{font-weight:bold}\n"
     "ul.warnings li{margin:.2em 0}.none{color:#555}\n"
-    "figure{margin:1em 0}figure svg{display:block;width:100%;height:auto}"
-    "figure.narrow svg{max-width:38em}figcaption{font-size:.88em;color:#333;margin-top:.3em}\n"
+    "figure{margin:1em 0}figure svg{display:block;max-width:100%;height:auto}"
+    "figcaption{font-size:.88em;color:#333;margin-top:.3em;max-width:60em}\n"
     "pre{white-space:pre-wrap;background:#f6f6f6;border:1px solid #e2e2e2;padding:.5em .7em;font-size:.85em}\n"
     "code{font-size:.92em}dl{display:grid;grid-template-columns:max-content auto;gap:.2em 1em}dt{font-weight:bold}"
     "dd{margin:0}\n"
@@ -78,15 +78,23 @@ FILE *html_capture_open(html_capture *c)
     return c->fp;
 }
 
-void html_capture_put(html_capture *c, FILE *out)
+static void put(html_capture *c, FILE *out, int breaks)
 {
     if (c->fp) fclose(c->fp);   /* fixes buf and len */
     c->fp = NULL;
     if (c->buf && c->len && c->buf[c->len - 1] == '\n') c->buf[c->len - 1] = '\0';
-    html_text(out, c->buf);
+    for (char *line = c->buf, *nl; line; line = nl ? nl + 1 : NULL) {
+        nl = breaks ? strchr(line, '\n') : NULL;
+        if (nl) *nl = '\0';
+        html_text(out, line);
+        if (nl) fputs("<br>\n", out);
+    }
     free(c->buf);
     c->buf = NULL;
 }
+
+void html_capture_put(html_capture *c, FILE *out) { put(c, out, 0); }
+void html_capture_put_lines(html_capture *c, FILE *out) { put(c, out, 1); }
 
 /* ---------------------------------------------------------------- SVG */
 

@@ -27,6 +27,8 @@ typedef struct {
 
 FILE *html_capture_open(html_capture *c);   /* NULL when memory runs out */
 void html_capture_put(html_capture *c, FILE *out);
+/* The same, each line break kept as <br>. */
+void html_capture_put_lines(html_capture *c, FILE *out);
 
 /* A PLplot SVG (svg[len]) inlined as an <svg> element: the XML prologue and doctype dropped,
  * the root given its viewBox and size in pixels, a role and a label (escaped), its ids prefixed

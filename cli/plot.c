@@ -110,16 +110,20 @@ static int begin(const plot_dest *d, int w, int h, char *tmp, size_t tmplen, pag
     for (int i = 0; i < PLOT_NBANDS; i++) pl.plscol0(BAND0 + i, bands[i][0], bands[i][1], bands[i][2]);
     pl.plfontld(1);
     pl.pladv(0);
+    /* the svg device writes its fonts a quarter larger than pngcairo draws them (font-size 20
+     * against about 16 pixels), so it gets smaller characters and both show text of one size */
+    double gain = d->path && strcmp(device_of(d->path), "pngcairo") == 0 ? 1.0 : 1.25;
     PLFLT def, ht, x0, x1, y0, y1;
-    pl.plgchr(&def, &ht);
-    pl.plschr(0.78 * def, 1);   /* PLplot's default text is large for a 1000-pixel page */
+    /* one text size on every page, whatever its size (PLplot scales its default with the page):
+     * 5.37 mm at 72 pixels per inch, about 16 pixels drawn */
+    pl.plschr(5.37 / gain, 1);
     pl.plgchr(&def, &ht);
     pl.plgspa(&x0, &x1, &y0, &y1);
     pg->w = w;
     pg->h = h;
-    pg->ch = ht / (y1 - y0);
-    pg->chx = ht / (x1 - x0);
-    pg->cw = 0.7 * pg->chx;   /* measured on the svg and pngcairo devices: their glyphs run wider than PLplot's height */
+    pg->ch = gain * ht / (y1 - y0);
+    pg->chx = gain * ht / (x1 - x0);
+    pg->cw = 0.7 * pg->chx;   /* measured: an average glyph of these fonts is 0.7 of the text's height wide */
     return 0;
 }
 
@@ -723,6 +727,14 @@ int plot_map_figure(plot_dest *dest, const plot_map_spec *m, char *err, size_t e
         }
         reset_style();
     }
+    pl.plschr(0, 0.8);
+    for (int t = 0; t < m->ntexts; t++) {
+        const plot_text *tx = &m->texts[t];
+        if (!isfinite(tx->x) || !isfinite(tx->y)) continue;
+        set_color(SERIES0 + tx->color % PLOT_NCOLORS);
+        ptex(tx->x, tx->y - 0.3 * pg.ch * (f.y1 - f.y0) / (f.vy1 - f.vy0), 1, 0, 0, tx->text);
+    }
+    pl.plschr(0, 1);
     set_color(FG);
     draw_title(&pg, 0.1, m->title, 1);
     mtex("b", 2.8, 0.5, 0.5, m->xlabel);
@@ -749,7 +761,8 @@ int plot_map(const char *path, const char *title, const char *xlabel, const char
              char *err, size_t errlen)
 {
     plot_dest d = { .path = path };
-    plot_map_spec m = { title, xlabel, ylabel, zlabel, nx, ny, x, y, z, 0, NULL };
+    plot_map_spec m = { .title = title, .xlabel = xlabel, .ylabel = ylabel, .zlabel = zlabel, .nx = nx, .ny = ny, .x = x,
+                        .y = y, .z = z };
     return plot_map_figure(&d, &m, err, errlen);
 }
 
@@ -766,7 +779,7 @@ int plot_matrix(plot_dest *dest, const char *title, int n, const char *const *na
     /* a square of cells: as wide as it is high on the page */
     double vh = 0.78, vw = vh * dest->height / dest->width, vx0 = 0.16;
     frame f;
-    set_frame(&f, &pg, vx0, vx0 + vw, 0.06, 0.06 + vh, 0, n, 0, n);
+    set_frame(&f, &pg, vx0, vx0 + vw, 0.04, 0.04 + vh, 0, n, 0, n);
     {   /* diverging: blue for lo, white at the middle, red for hi */
         PLFLT pos[3] = { 0, 0.5, 1 }, r[3] = { 0.23, 1, 0.84 }, g[3] = { 0.42, 1, 0.15 }, b[3] = { 0.76, 1, 0.16 };
         pl.plscmap1l(1, 3, pos, r, g, b, NULL);
@@ -782,7 +795,7 @@ int plot_matrix(plot_dest *dest, const char *title, int n, const char *const *na
                 char num[32];
                 snprintf(num, sizeof num, fmt, v);
                 set_color(fabs(t - 0.5) > 0.35 ? 0 : FG);   /* white on the dark ends */
-                pl.plschr(0, n > 8 ? 0.7 : 0.9);
+                pl.plschr(0, n > 8 ? 0.8 : 1.0);
                 ptex(j + 0.5, y0 + 0.5 - 0.35 * pg.ch * n / vh, 1, 0, 0.5, num);
                 pl.plschr(0, 1);
             }
@@ -797,7 +810,7 @@ int plot_matrix(plot_dest *dest, const char *title, int n, const char *const *na
         mtex("lv", 0.8, (n - k - 0.5) / n, 1.0, names[k]);
         mtex("t", 0.8, (k + 0.5) / n, 0.5, names[k]);
     }
-    pl.plvpor(vx0, 0.99, 0.06, 0.06 + vh);   /* the title from the names' column across */
+    pl.plvpor(vx0, 0.99, 0.04, 0.04 + vh + 1.6 * pg.ch);   /* the title over the column names */
     draw_title(&pg, vx0, title, 1);
     return finish(dest, tmp, err, errlen);
 }

@@ -104,13 +104,15 @@ int plot_figure(plot_dest *dest, int npanels, const plot_panel *panels, char *er
 int plot_panels(const char *path, int npanels, const plot_panel *panels, char *err, size_t errlen);
 
 /* A filled contour map z(x_i, y_j), z[i + nx*j], with a colour bar; NAN cells are left blank.
- * marks: series drawn on top (markers), with their legend below the map. */
+ * marks: series drawn on top (markers), with their legend below the map; texts: names. */
 typedef struct {
     const char *title, *xlabel, *ylabel, *zlabel;
     int nx, ny;
     const double *x, *y, *z;
     int nmarks;
     const plot_series *marks;
+    int ntexts;              /* names beside marked points */
+    const plot_text *texts;
 } plot_map_spec;
 
 int plot_map_figure(plot_dest *dest, const plot_map_spec *map, char *err, size_t errlen);
