@@ -4,6 +4,10 @@
  * that says which the data prefer and by how much. */
 #include "cli.h"
 #include "commands.h"
+#include "fit_report.h"
+#include "html.h"
+#include "output.h"
+#include "report.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -14,7 +18,7 @@ static const char compare_usage[] =
     "                      [--set NAME=VALUE]... [--params-in FILE] [--bound NAME=LOWER:UPPER]...\n"
     "                      [--starts N] [--seed S]\n"
     "                      [--threads N] [--loss L] [--loss-scale S] [--unpaired-cost C]\n"
-    "                      [--unit U] [--format table|csv]\n"
+    "                      [--unit U] [--format table|csv] [--report FILE.html]\n"
     "\n"
     "Fits each model structure to the same measured peaks and compares them: NAME labels it,\n"
     "FREE lists its free parameters (comma-separated), ARM an arm file for a structure that\n"
@@ -24,9 +28,11 @@ static const char compare_usage[] =
     "fold's model cannot pair counts as a 100% residual. CSV columns:\n"
     "model,nparams,rms,cv_rms,cv_unpaired,aicc,bic,verdict (rms and cv_rms relative).\n"
     "AICc and BIC from the cost S of n peaks with p determined parameters: n ln(S/n) + 2p +\n"
-    "2p(p+1)/(n-p-1) and n ln(S/n) + p ln n (chi-square for n ln(S/n) when sigma is given).\n";
+    "2p(p+1)/(n-p-1) and n ln(S/n) + p ln n (chi-square for n ln(S/n) when sigma is given).\n"
+    "--report FILE.html writes the comparison as a self-contained HTML report (the table, a\n"
+    "picture of each model's RMS and cross-validated RMS, each fit's verdict and parameters).\n";
 
-enum { OPT_MODEL = 2800, OPT_BOUND, OPT_STARTS, OPT_SEED, OPT_THREADS, OPT_LOSS, OPT_LOSS_SCALE, OPT_UNPAIRED };
+enum { OPT_MODEL = 2800, OPT_BOUND, OPT_STARTS, OPT_SEED, OPT_THREADS, OPT_LOSS, OPT_LOSS_SCALE, OPT_UNPAIRED, OPT_REPORT };
 enum { MAX_MODELS = 16 };
 
 typedef struct {
@@ -37,6 +43,7 @@ typedef struct {
     long starts, seed;
     ident_loss loss;
     double loss_scale, unpaired;
+    const char *report;
 } compare_args;
 
 static int compare_option(void *ctx, int id, const char *arg)
@@ -68,6 +75,12 @@ static int compare_option(void *ctx, int id, const char *arg)
     case OPT_UNPAIRED:
         if (fio_parse_double(arg, &a->unpaired) || !(a->unpaired >= 0)) return cli_error("--unpaired-cost %s: a number >= 0", arg);
         return 0;
+    case OPT_REPORT: {
+        size_t n = strlen(arg);
+        if (n < 5 || strcmp(arg + n - 5, ".html")) return cli_error("--report %s: a report file must end in .html", arg);
+        a->report = arg;
+        return 0;
+    }
     }
     return EXIT_USAGE;
 }
@@ -78,6 +91,10 @@ typedef struct {
     double rms, cv_rms, aicc, bic;
     int cv_unpaired;
     ident_verdict verdict;
+    char verdict_line[1024];                 /* for --report: the fit's verdict and parameters */
+    int nfree;
+    char pname[IDENT_MAX_FREE][FIO_NAMELEN];
+    double value[IDENT_MAX_FREE], rel_se[IDENT_MAX_FREE];
 } model_row;
 
 static const char *verdict_word(ident_verdict v)
@@ -91,8 +108,10 @@ static const char *verdict_word(ident_verdict v)
     return "not-determined";
 }
 
-/* Fit and cross-validate one structure; 0, or an exit status after a message. */
-static int run_model(model_row *row, const char *data_path, const cli_model_opts *m0, const compare_args *a)
+/* Fit and cross-validate one structure; 0, or an exit status after a message. *keep (when not
+ * NULL and still empty) receives the data as read, for the report. */
+static int run_model(model_row *row, const char *data_path, const cli_model_opts *m0, const compare_args *a,
+                     ident_data **keep)
 {
     cli_model_opts m = *m0;
     if (row->arm[0]) m.arm_path = row->arm;
@@ -154,10 +173,27 @@ static int run_model(model_row *row, const char *data_path, const cli_model_opts
     row->cv_rms = cv.rms;
     row->cv_unpaired = cv.unpaired;
     row->verdict = ident_fit_verdict(f);
+    html_capture c;
+    if (html_capture_open(&c)) {   /* the text report's own words */
+        fit_print_verdict(c.fp, f);
+        fclose(c.fp);
+        snprintf(row->verdict_line, sizeof row->verdict_line, "%s", c.buf ? c.buf : "");
+        row->verdict_line[strcspn(row->verdict_line, "\n")] = '\0';
+        free(c.buf);
+    }
+    row->nfree = ident_fit_nfree(f);
+    for (int j = 0; j < row->nfree; j++) {
+        ident_param p;
+        ident_fit_param(f, j, &p);
+        snprintf(row->pname[j], sizeof row->pname[j], "%s", p.name);
+        row->value[j] = p.value;
+        row->rel_se[j] = p.rel_se;
+    }
     rc = EXIT_OK;
 done:
     ident_fit_free(f);
-    ident_data_free(d);
+    if (keep && !*keep && rc == EXIT_OK) *keep = d;
+    else ident_data_free(d);
     flex_arm_free(arm);
     return rc;
 }
@@ -168,6 +204,30 @@ static void print_number(const char *fmt, double v, int csv)
     else if (!csv) printf(" %9s", "-");
 }
 
+/* Which structure the data prefer, in one line (the table's last line and the report's). */
+static void print_conclusion(FILE *fp, const model_row *rows, int n)
+{
+    int ba = -1, bb = -1, bc = -1;
+    for (int i = 0; i < n; i++) {
+        if (rows[i].failed) continue;
+        if (isfinite(rows[i].aicc) && (ba < 0 || rows[i].aicc < rows[ba].aicc)) ba = i;
+        if (isfinite(rows[i].bic) && (bb < 0 || rows[i].bic < rows[bb].bic)) bb = i;
+        if (isfinite(rows[i].cv_rms) && (bc < 0 || rows[i].cv_rms < rows[bc].cv_rms)) bc = i;
+    }
+    if (ba >= 0) {
+        double next = INFINITY;
+        for (int i = 0; i < n; i++)
+            if (i != ba && !rows[i].failed && isfinite(rows[i].aicc)) next = fmin(next, rows[i].aicc);
+        fprintf(fp, "lowest AICc: %s", rows[ba].name);
+        if (isfinite(next))
+            fprintf(fp, " (%.2f below the next%s)", next - rows[ba].aicc,
+                   next - rows[ba].aicc < 2 ? "; under 2, the data do not prefer it" : "");
+    }
+    if (bb >= 0) fprintf(fp, "; lowest BIC: %s", rows[bb].name);
+    if (bc >= 0) fprintf(fp, "; best cross-validated prediction: %s (%.2f%%)", rows[bc].name, 100 * rows[bc].cv_rms);
+    fputc('\n', fp);
+}
+
 int cmd_compare(int argc, char **argv)
 {
     static const struct option options[] = {
@@ -175,6 +235,7 @@ int cmd_compare(int argc, char **argv)
         { "starts", required_argument, NULL, OPT_STARTS }, { "seed", required_argument, NULL, OPT_SEED },
         { "threads", required_argument, NULL, OPT_THREADS }, { "loss", required_argument, NULL, OPT_LOSS },
         { "loss-scale", required_argument, NULL, OPT_LOSS_SCALE }, { "unpaired-cost", required_argument, NULL, OPT_UNPAIRED },
+        { "report", required_argument, NULL, OPT_REPORT },
         { NULL, 0, NULL, 0 }
     };
     static const cli_command cmd = { "compare", compare_usage, CO_ARM | CO_SET | CO_UNIT | CO_FORMAT, options,
@@ -198,9 +259,16 @@ int cmd_compare(int argc, char **argv)
         for (int k = 0; k < i; k++)
             if (!strcmp(rows[k].name, rows[i].name)) return cli_error("--model %s: the name %s is used twice", spec, rows[i].name);
     }
+    ident_data *data = NULL;   /* kept for the report's provenance */
+    if (a.report) {   /* written at the end, whole: here only whether it can be */
+        cli_out probe;
+        char err[FIO_ERRLEN];
+        if (cli_out_open(&probe, a.report, err, sizeof err)) return cli_error("--report %s", err);
+        cli_out_abort(&probe);
+    }
     for (int i = 0; i < a.nmodels; i++) {
-        int rc = run_model(&rows[i], argv[first], &m, &a);
-        if (rc) return rc;
+        int rc = run_model(&rows[i], argv[first], &m, &a, a.report ? &data : NULL);
+        if (rc) { ident_data_free(data); return rc; }
     }
     if (m.csv) puts("model,nparams,rms,cv_rms,cv_unpaired,aicc,bic,verdict");
     else printf("%-16s %7s %9s %9s %11s %9s %9s  %s\n", "model", "nparams", "rms", "cv_rms", "cv_unpaired", "aicc", "bic",
@@ -232,25 +300,40 @@ int cmd_compare(int argc, char **argv)
         printf("  %s\n", verdict_word(r->verdict));
     }
     if (!m.csv) {   /* what the table says */
-        int ba = -1, bb = -1, bc = -1;
-        for (int i = 0; i < a.nmodels; i++) {
-            if (rows[i].failed) continue;
-            if (isfinite(rows[i].aicc) && (ba < 0 || rows[i].aicc < rows[ba].aicc)) ba = i;
-            if (isfinite(rows[i].bic) && (bb < 0 || rows[i].bic < rows[bb].bic)) bb = i;
-            if (isfinite(rows[i].cv_rms) && (bc < 0 || rows[i].cv_rms < rows[bc].cv_rms)) bc = i;
-        }
-        if (ba >= 0) {
-            double next = INFINITY;
-            for (int i = 0; i < a.nmodels; i++)
-                if (i != ba && !rows[i].failed && isfinite(rows[i].aicc)) next = fmin(next, rows[i].aicc);
-            printf("\nlowest AICc: %s", rows[ba].name);
-            if (isfinite(next))
-                printf(" (%.2f below the next%s)", next - rows[ba].aicc,
-                       next - rows[ba].aicc < 2 ? "; under 2, the data do not prefer it" : "");
-        }
-        if (bb >= 0) printf("; lowest BIC: %s", rows[bb].name);
-        if (bc >= 0) printf("; best cross-validated prediction: %s (%.2f%%)", rows[bc].name, 100 * rows[bc].cv_rms);
-        printf("\n");
+        putchar('\n');
+        print_conclusion(stdout, rows, a.nmodels);
     }
-    return fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
+    int rc = EXIT_OK;
+    if (a.report) {
+        report_model rm[MAX_MODELS];
+        char conclusion[2048] = "";
+        html_capture c;
+        if (html_capture_open(&c)) {
+            print_conclusion(c.fp, rows, a.nmodels);
+            fclose(c.fp);
+            snprintf(conclusion, sizeof conclusion, "%s", c.buf ? c.buf : "");
+            conclusion[strcspn(conclusion, "\n")] = '\0';
+            free(c.buf);
+        }
+        for (int i = 0; i < a.nmodels; i++) {
+            model_row *r = &rows[i];
+            rm[i] = (report_model){ .name = r->name, .free_list = r->free_list, .arm = r->arm, .failed = r->failed,
+                                    .nparams = r->nparams, .rms = r->rms, .cv_rms = r->cv_rms, .aicc = r->aicc,
+                                    .bic = r->bic, .cv_unpaired = r->cv_unpaired, .verdict = verdict_word(r->verdict),
+                                    .verdict_line = r->verdict_line, .nfree = r->nfree };
+            for (int j = 0; j < r->nfree; j++) {
+                rm[i].param_name[j] = r->pname[j];
+                rm[i].value[j] = r->value[j];
+                rm[i].rel_se[j] = r->rel_se[j];
+            }
+        }
+        report_compare_input ri = { .data_path = argv[first], .data = data, .nmodels = a.nmodels, .models = rm,
+                                    .conclusion = conclusion, .starts = a.starts, .seed = a.seed };
+        char err[FIO_ERRLEN];
+        if (report_compare(a.report, &ri, err, sizeof err)) rc = cli_error("--report %s", err);
+    }
+    ident_data_free(data);
+    if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the output failed");
+    return rc;
 }
+

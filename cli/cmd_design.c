@@ -5,6 +5,7 @@
 #include "cli.h"
 #include "commands.h"
 #include "output.h"
+#include "report.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -16,6 +17,7 @@ static const char design_usage[] =
     "                     [--at TH1,TH2,TH3] [--lock J,...] [--family t|r] [--noise-rel R]\n"
     "                     [--against CONFIGS.csv] [--out CONFIGS.csv] [--arm FILE]\n"
     "                     [--set NAME=VALUE]... [--params-in FILE] [--format table|csv]\n"
+    "                     [--report FILE.html]\n"
     "\n"
     "Chooses K configurations among candidates (a configurations CSV with an optional lock\n"
     "column, or a grid of joint angles in degrees, the other joints at --at, default 0) that\n"
@@ -25,7 +27,10 @@ static const char design_usage[] =
     "Prints the chosen configurations and the relative standard errors and correlations they\n"
     "predict, beside those of --against; --out writes them as a configurations CSV\n"
     "(config,theta1_deg,...,lock), which `flexid simulate --at-configs` and a test plan take.\n"
-    "--format csv prints that CSV on stdout instead of the table.\n";
+    "--format csv prints that CSV on stdout instead of the table. --report FILE.html writes a\n"
+    "self-contained HTML report: the chosen configurations on the workspace map of `flexid map`\n"
+    "(lowest flexible mode of --family, the design's locks, the other joints at --at) with\n"
+    "those of --against, and what each design predicts.\n";
 
 static const char sensitivity_usage[] =
     "usage: flexid sensitivity (--at TH1,TH2,TH3 | --configs FILE) --free NAME[,NAME...]\n"
@@ -36,11 +41,11 @@ static const char sensitivity_usage[] =
     "eigenvalue sensitivities (0 for rigid modes and for a parameter at 0). CSV columns\n"
     "config,theta1_deg,...,mode,family,freq, then dlnf_dln_NAME per parameter.\n";
 
-enum { OPT_FREE = 2900, OPT_COUNT, OPT_CANDIDATES, OPT_GRID, OPT_FAMILY, OPT_NOISE, OPT_AGAINST, OPT_OUT };
+enum { OPT_FREE = 2900, OPT_COUNT, OPT_CANDIDATES, OPT_GRID, OPT_FAMILY, OPT_NOISE, OPT_AGAINST, OPT_OUT, OPT_REPORT };
 enum { MAX_CANDIDATES = 1000000 };
 
 typedef struct {
-    const char *free_list, *candidates, *grid, *against, *out;
+    const char *free_list, *candidates, *grid, *against, *out, *report;
     long count;
     char family;
     double noise;
@@ -64,6 +69,12 @@ static int design_option(void *ctx, int id, const char *arg)
         return 0;
     case OPT_AGAINST: a->against = arg; return 0;
     case OPT_OUT: a->out = arg; return 0;
+    case OPT_REPORT: {
+        size_t n = strlen(arg);
+        if (n < 5 || strcmp(arg + n - 5, ".html")) return cli_error("--report %s: a report file must end in .html", arg);
+        a->report = arg;
+        return 0;
+    }
     }
     return EXIT_USAGE;
 }
@@ -221,7 +232,7 @@ int cmd_design(int argc, char **argv)
         { "candidates", required_argument, NULL, OPT_CANDIDATES }, { "grid", required_argument, NULL, OPT_GRID },
         { "family", required_argument, NULL, OPT_FAMILY }, { "noise-rel", required_argument, NULL, OPT_NOISE },
         { "against", required_argument, NULL, OPT_AGAINST }, { "out", required_argument, NULL, OPT_OUT },
-        { NULL, 0, NULL, 0 }
+        { "report", required_argument, NULL, OPT_REPORT }, { NULL, 0, NULL, 0 }
     };
     static const cli_command cmd = { "design", design_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK | CO_FORMAT, options,
                                      design_option, 0, 0 };
@@ -239,6 +250,8 @@ int cmd_design(int argc, char **argv)
     double base[FLEX_MAX_JOINTS] = { 0 };
     char err[FIO_ERRLEN];
     int *chosen = NULL;
+    double *pdeg = NULL;
+    unsigned *plock = NULL;
     cli_out out = { 0 };
     if ((nf = free_indices(arm, a.free_list, index)) < 0) goto done;
     if (o.lock && fio_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
@@ -247,6 +260,11 @@ int cmd_design(int argc, char **argv)
     if (a.against && read_configs(&against, a.against, locks)) goto done;
     if (a.count > cand.n) { cli_error("design: --count %ld of %d candidates", a.count, cand.n); goto done; }
     if (a.out && cli_out_open(&out, a.out, err, sizeof err)) { cli_error("%s", err); goto done; }
+    if (a.report) {   /* written at the end, whole: here only whether it can be */
+        cli_out probe;
+        if (cli_out_open(&probe, a.report, err, sizeof err)) { cli_error("--report %s", err); goto done; }
+        cli_out_abort(&probe);
+    }
     chosen = malloc((size_t)a.count * sizeof *chosen);
     if (!chosen) { cli_error("out of memory"); goto done; }
     rc = EXIT_COMPUTE;
@@ -255,17 +273,21 @@ int cmd_design(int argc, char **argv)
         goto done;
     }
     double rel[IDENT_MAX_FREE], corr[IDENT_MAX_FREE * IDENT_MAX_FREE], ld;
-    double *pdeg = malloc((size_t)a.count * (size_t)nj * sizeof *pdeg);
-    unsigned *plock = malloc((size_t)a.count * sizeof *plock);
-    if (!pdeg || !plock) { free(pdeg); free(plock); cli_error("out of memory"); goto done; }
+    double ar[IDENT_MAX_FREE], ac[IDENT_MAX_FREE * IDENT_MAX_FREE], ald = NAN;
+    pdeg = malloc((size_t)a.count * (size_t)nj * sizeof *pdeg);
+    plock = malloc((size_t)a.count * sizeof *plock);
+    if (!pdeg || !plock) { cli_error("out of memory"); goto done; }
     for (int k = 0; k < a.count; k++) {
         memcpy(&pdeg[(size_t)k * (size_t)nj], &cand.deg[(size_t)chosen[k] * (size_t)nj], (size_t)nj * sizeof *pdeg);
         plock[k] = cand.locks[chosen[k]];
     }
     ident_status st = ident_design_predict(arm, nf, index, (int)a.count, pdeg, plock, a.family, a.noise, rel, corr, &ld, err);
-    free(pdeg);
-    free(plock);
     if (st) { cli_fail(EXIT_COMPUTE, "design: %s", err); goto done; }
+    if (against.n && ident_design_predict(arm, nf, index, against.n, against.deg, against.locks, a.family, a.noise, ar,
+                                          ac, &ald, err)) {
+        cli_fail(EXIT_COMPUTE, "--against: %s", err);
+        goto done;
+    }
     if (o.csv) {
         print_configs_csv(stdout, &cand, chosen, (int)a.count);
     } else {
@@ -285,15 +307,26 @@ int cmd_design(int argc, char **argv)
         printf("predicted for this design:\n");
         print_prediction(arm, nf, index, rel, corr, ld);
         if (against.n) {
-            double ar[IDENT_MAX_FREE], ac[IDENT_MAX_FREE * IDENT_MAX_FREE], ald;
-            if (ident_design_predict(arm, nf, index, against.n, against.deg, against.locks, a.family, a.noise, ar, ac, &ald,
-                                     err)) {
-                cli_fail(EXIT_COMPUTE, "--against: %s", err);
-                goto done;
-            }
             printf("predicted for %s (%d configurations):\n", a.against, against.n);
             print_prediction(arm, nf, index, ar, ac, ald);
         }
+    }
+    if (a.report) {
+        const char **ids = malloc((size_t)a.count * sizeof *ids);
+        char words[600];
+        if (!ids) { cli_error("out of memory"); goto done; }
+        for (int k = 0; k < a.count; k++) ids[k] = cand.id[chosen[k]];
+        if (a.grid) snprintf(words, sizeof words, "the grid %s", a.grid);
+        else snprintf(words, sizeof words, "the configurations of %s", a.candidates);
+        report_design_input ri = { .arm = arm, .nfree = nf, .index = index, .family = a.family, .noise = a.noise,
+                                   .locks = locks, .base_deg = base, .candidates = words, .ncand = cand.n,
+                                   .count = (int)a.count, .deg = pdeg, .config_locks = plock, .cand_id = ids,
+                                   .rel_se = rel, .corr = corr, .log10_det = ld, .against_path = a.against,
+                                   .nagainst = against.n, .against_deg = against.deg, .against_rel_se = ar,
+                                   .against_corr = ac, .against_log10_det = ald };
+        int bad = report_design(a.report, &ri, err, sizeof err);
+        free(ids);
+        if (bad) { cli_error("--report %s", err); goto done; }
     }
     if (out.fp) {
         print_configs_csv(out.fp, &cand, chosen, (int)a.count);
@@ -302,6 +335,8 @@ int cmd_design(int argc, char **argv)
     rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
 done:
     cli_out_abort(&out);
+    free(pdeg);
+    free(plock);
     free(chosen);
     free_list(&cand);
     free_list(&against);

@@ -111,10 +111,10 @@ void map_title(const map_what *w, const double *deg, int njoints, char *buf, siz
     else snprintf(what, sizeof what, "Flexible mode %ld", w->mode);
     fig_locks_words(w->locks, njoints, lk, sizeof lk);
     other_joints(deg, njoints, at, sizeof at);
-    snprintf(buf, len, "%s, %s, over (theta2, theta3)%s%s, %s", what,
+    snprintf(buf, len, "%s (%s) over theta2, theta3; %s%s%s", what,
              w->track ? "either family" : w->family == 't' ? "tangential family" : w->family == 'r' ? "radial family"
                                                                                           : "both families",
-             at[0] ? "; the other joints at " : "", at, lk);
+             at, at[0] ? ", " : "", lk);
 }
 
 typedef struct {

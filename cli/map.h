@@ -18,8 +18,8 @@ typedef struct {
  * after a message. */
 int map_grid(const flex_arm *arm, const map_what *w, double *deg, long n2, const double *x, long n3, const double *y,
              double unit, double *z);
-/* The title words: "Lowest flexible mode, both families, over (theta2, theta3); the other joints
- * at theta1 = 0 deg, no joint locked". */
+/* The title words: "Lowest flexible mode (both families) over theta2, theta3; theta1 = 0 deg, no
+ * joint locked". */
 void map_title(const map_what *w, const double *deg, int njoints, char *buf, size_t len);
 
 #endif

@@ -395,7 +395,7 @@ static void draw_legend(const page *pg, const legend_entry *e, int n, double x, 
         }
         }
         set_color(FG);
-        for (int l = 0; l < nl; l++) ptex(x + sample + 0.008, yc - 0.35 * pg->ch * LEGEND_SCALE - l * 0.8 * row, 1, 0, 0, lines[l]);
+        for (int l = 0; l < nl; l++) ptex(x + sample + 0.008, yc - l * 0.8 * row, 1, 0, 0, lines[l]);   /* plptex centres text on y */
         if (!across) yc -= (nl - 1) * 0.8 * row;
         if (across) x += sample + 0.03 + text_chars(lines[0]) * pg->cw * LEGEND_SCALE;
     }
@@ -612,7 +612,7 @@ static void draw_panel(const plot_panel *p, const page *pg, double vx0, double v
         double x = p->logx ? log10(tx->x) : tx->x, y = p->logy ? log10(tx->y) : tx->y;
         if (!isfinite(x) || !isfinite(y)) continue;
         set_color(SERIES0 + tx->color % PLOT_NCOLORS);
-        ptex(x, y - 0.3 * pg->ch * (y1 - y0) / (vy1 - vy0), 1, 0, 0, tx->text);
+        ptex(x, y, 1, 0, 0, tx->text);
     }
     pl.plschr(0, 1);
     set_color(FG);
@@ -728,11 +728,17 @@ int plot_map_figure(plot_dest *dest, const plot_map_spec *m, char *err, size_t e
         reset_style();
     }
     pl.plschr(0, 0.8);
-    for (int t = 0; t < m->ntexts; t++) {
+    for (int t = 0; t < m->ntexts; t++) {   /* on a white label, readable on any colour of the map */
         const plot_text *tx = &m->texts[t];
         if (!isfinite(tx->x) || !isfinite(tx->y)) continue;
-        set_color(SERIES0 + tx->color % PLOT_NCOLORS);
-        ptex(tx->x, tx->y - 0.3 * pg.ch * (f.y1 - f.y0) / (f.vy1 - f.vy0), 1, 0, 0, tx->text);
+        double wx = (f.x1 - f.x0) / (f.vx1 - f.vx0), wy = (f.y1 - f.y0) / (f.vy1 - f.vy0);
+        double bw = (text_chars(tx->text) * 0.8 * pg.cw + 0.008) * wx, bh = 0.8 * pg.ch * wy;
+        PLFLT bx[4] = { tx->x - 0.003 * wx, tx->x + bw, tx->x + bw, tx->x - 0.003 * wx };
+        PLFLT by[4] = { tx->y - 0.65 * bh, tx->y - 0.65 * bh, tx->y + 0.65 * bh, tx->y + 0.65 * bh };
+        set_color(0);
+        pl.plfill(4, bx, by);
+        set_color(FG);
+        ptex(tx->x + 0.002 * wx, tx->y, 1, 0, 0, tx->text);
     }
     pl.plschr(0, 1);
     set_color(FG);
@@ -796,7 +802,7 @@ int plot_matrix(plot_dest *dest, const char *title, int n, const char *const *na
                 snprintf(num, sizeof num, fmt, v);
                 set_color(fabs(t - 0.5) > 0.35 ? 0 : FG);   /* white on the dark ends */
                 pl.plschr(0, n > 8 ? 0.8 : 1.0);
-                ptex(j + 0.5, y0 + 0.5 - 0.35 * pg.ch * n / vh, 1, 0, 0.5, num);
+                ptex(j + 0.5, y0 + 0.5, 1, 0, 0.5, num);
                 pl.plschr(0, 1);
             }
         }

@@ -708,7 +708,8 @@ int report_compare(const char *path, const report_compare_input *in, char *err, 
     };
     plot_panel panel = { .title = "Fit and prediction of each model structure", .xlabel = "model",
                          .ylabel = "relative residual, RMS [%]", .nseries = 2, .series = se, .nticks = n, .ticks = ticks,
-                         .xmin = 0.5, .xmax = n + 0.5 };
+                         .xmin = 0.5, .xmax = n + 0.5, .ymin = 0 };
+    for (int i = 0; i < n; i++) panel.ymax = fmax(panel.ymax, 1.1 * fmax(isfinite(rms[i]) ? rms[i] : 0, isfinite(cv[i]) ? cv[i] : 0));
     plot_dest pd = { .width = 900, .height = 460 };
     int rc = plot_figure(&pd, 1, &panel, err, errlen)
              || put_figure(&pg, &pd, "RMS and cross-validated RMS of each model",
@@ -755,7 +756,9 @@ static void design_prediction(FILE *fp, const report_design_input *in, const cha
         else fputs("undetermined", fp);
         fputs("</td>", fp);
     }
-    fprintf(fp, "<td>%.4g</td><td class=\"l\">", ld);
+    fputs("<td>", fp);
+    num(fp, "%.4g", ld);
+    fputs("</td><td class=\"l\">", fp);
     for (int x = 0; x < nf; x++)
         for (int y = x + 1; y < nf; y++) {
             html_textf(fp, "%s-%s ", flex_arm_param_name(in->arm, in->index[x]), flex_arm_param_name(in->arm, in->index[y]));
@@ -823,7 +826,7 @@ static int design_map(page *pg, const report_design_input *in)
         c2[k] = in->deg[(size_t)k * (size_t)nj + 1];
         c3[k] = in->deg[(size_t)k * (size_t)nj + 2];
         snprintf(names[k], sizeof names[k], "d%d", k + 1);
-        texts[k] = (plot_text){ .x = c2[k] + 0.012 * (r[1] - r[0]), .y = c3[k], .text = names[k], .color = PLOT_R };
+        texts[k] = (plot_text){ .x = c2[k] + 0.018 * (r[1] - r[0]), .y = c3[k], .text = names[k], .color = PLOT_R };
     }
     for (int k = 0; k < in->nagainst; k++) {
         a2[k] = in->against_deg[(size_t)k * (size_t)nj + 1];
