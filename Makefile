@@ -81,7 +81,8 @@ FUZZ_TARGETS := arm peaks sweep spec cli
 UNIT_TESTS  := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce \
                $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads
 CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli
-TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
+CLI_UNIT_TESTS := $(BUILD)/test_report
+TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(CLI_UNIT_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
 
 .PHONY: all test bench deps deps-ci clean sanitize memcheck limits fuzz fuzzers help install uninstall \
         layers check-plplot
@@ -168,6 +169,9 @@ $(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/libflexid.a
 # the test harness
 $(CLI_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/cli_harness.o $(BUILD)/tests/check_harness.o
 	$(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) -lm
+# tests of the command line's own layer (the reports, the pictures): its objects and PLplot at run time
+$(CLI_UNIT_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(CLI_OBJ) $(BUILD)/libflexid.a
+	$(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) $(LIB_DEPS) -ldl
 # fuzz targets: as replay tests (every seed and regression input, in `make test`) and as fuzzers
 $(BUILD)/tests/fuzz/replay_%.o: tests/fuzz/replay.c
 	@mkdir -p $(dir $@)
