@@ -35,7 +35,7 @@ DEPFLAGS   := -MMD -MP
 # tools CI adds (sanitizer runtimes, valgrind, the browser for the report test).
 DEBS       := gcc make libc6-dev pkgconf liblapacke-dev liblapack-dev libblas-dev libcsv-dev \
               libnlopt-dev libgsl-dev libcmocka-dev libplplot17 plplot-driver-cairo python3 python3-numpy
-DEBS_CI    := clang libclang-rt-14-dev valgrind
+DEBS_CI    := clang libclang-rt-14-dev valgrind chromium
 
 # Flags from pkg-config, expanded only where a recipe uses them (so `make deps` runs before the
 # libraries exist without noise). libcsv ships no .pc file.
@@ -94,7 +94,7 @@ help:
 	@echo "make test        run every test; ends with 'N passed, N failed'"
 	@echo "make bench       model evaluation, fit and command-line figures against their goals"
 	@echo "make deps        install the Debian packages the build and tests need (as root)"
-	@echo "make deps-ci     the same and the checking tools of CI (clang, valgrind, numpy)"
+	@echo "make deps-ci     the same and the checking tools of CI (clang, valgrind, chromium)"
 	@echo "make install     PREFIX=$(PREFIX) DESTDIR=...: program, libraries, headers, pkg-config, man pages"
 	@echo "make uninstall   remove what make install put there"
 	@echo "make layers      which folder includes which (none includes a layer above it)"
@@ -184,7 +184,7 @@ fuzzers: $(FUZZ_TARGETS:%=$(BUILD)/fuzz_%)
 
 test: $(BUILD)/flexid $(BUILD)/$(SONAME) $(TESTS)
 	@FLEXID=$(BUILD)/flexid BUILD=$(BUILD) CC="$(CC)" CFLAGS="$(CFLAGS)" MAKE="$(MAKE)" \
-	    sh tests/run.sh $(TESTS) -- tests/layers.sh tests/install.sh tests/python.sh
+	    sh tests/run.sh $(TESTS) -- tests/layers.sh tests/install.sh tests/python.sh tests/report.sh tests/browser.sh
 
 layers:
 	@sh tests/layers.sh
