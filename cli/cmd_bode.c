@@ -89,7 +89,7 @@ static int draw_bode(const char *path, const bode_plot *b, char *err, size_t err
 {
     int n = b->n, nout = b->nout, nm = b->meas ? b->meas->n : 0, rc = -1, nkinds = 0;
     fig_kind kind[MAX_OUTPUTS], kinds[MAX_OUTPUTS];
-    char words[MAX_OUTPUTS][128], titles[MAX_OUTPUTS][512], title[512], xl[96], locks[96], at[160], mlabel[300];
+    char words[MAX_OUTPUTS][128], labels[MAX_OUTPUTS][160], titles[MAX_OUTPUTS][512], title[512], xl[96], locks[96], at[160], mlabel[300];
     double *buf = malloc((row(n, 2 * nout + 1) + row(nm, 3)) * sizeof *buf);
     plot_series *ms = malloc(row(nout, nout + 1) * sizeof *ms), ps[MAX_OUTPUTS + 1];
     if (!buf || !ms) { snprintf(err, errlen, "out of memory"); goto done; }
@@ -97,6 +97,7 @@ static int draw_bode(const char *path, const bode_plot *b, char *err, size_t err
     for (int i = 0; i < n; i++) fx[i] = b->w[i] * b->unit;
     for (int k = 0; k < nout; k++) {
         kind[k] = fig_output_kind(b->arm, b->names[k], words[k], sizeof words[k]);
+        snprintf(labels[k], sizeof labels[k], "%s: %s", b->names[k], words[k]);
         int seen = 0;
         for (int q = 0; q < nkinds; q++) seen |= kinds[q] == kind[k];
         if (!seen) kinds[nkinds++] = kind[k];
@@ -120,16 +121,14 @@ static int draw_bode(const char *path, const bode_plot *b, char *err, size_t err
     plot_panel panels[MAX_OUTPUTS + 1];
     for (int q = 0; q < nkinds; q++) {
         plot_series *s = ms + row(q, nout + 1);
-        int ns = 0, at_ = 0;
+        int ns = 0;
         char *t = titles[q];
-        at_ = snprintf(t, sizeof titles[q], "%c%s, %s: ", fig_kind_words(kinds[q])[0] - 32, fig_kind_words(kinds[q]) + 1,
-                       fig_kind_axis(kinds[q]));
-        for (int k = 0; k < nout; k++) {
+        snprintf(t, sizeof titles[q], "%c%s, %s", fig_kind_words(kinds[q])[0] - 32, fig_kind_words(kinds[q]) + 1,
+                 fig_kind_axis(kinds[q]));
+        for (int k = 0; k < nout; k++) {   /* each output named in words in the legend */
             if (kind[k] != kinds[q]) continue;
-            s[ns++] = (plot_series){ .label = b->names[k], .n = n, .x = fx, .y = &mdb[row(n, k)], .color = k + 2,
+            s[ns++] = (plot_series){ .label = labels[k], .n = n, .x = fx, .y = &mdb[row(n, k)], .color = k + 2,
                                      .width = width };
-            if (at_ < (int)sizeof titles[q])
-                at_ += snprintf(t + at_, sizeof titles[q] - (size_t)at_, "%s%s %s", ns > 1 ? ", " : "", b->names[k], words[k]);
         }
         if (b->meas && kinds[q] == kind[0])   /* over the model's line */
             s[ns++] = (plot_series){ .label = mlabel, .n = nm, .x = mx, .y = mm, .color = PLOT_GREY, .style = PLOT_POINTS,
@@ -147,8 +146,7 @@ static int draw_bode(const char *path, const bode_plot *b, char *err, size_t err
     snprintf(xl, sizeof xl, "frequency [%s]", cli_unit_label(b->o));
     for (int q = 0; q < nkinds; q++) panels[q].xlabel = xl;
     panels[nkinds] = (plot_panel){ .title = b->meas && b->meas->phase
-                                                ? "Phase, unwrapped; each model curve starts in (-270, 90] deg, the "
-                                                  "measured one meets its model"
+                                                ? "Phase, unwrapped: the model from (-270, 90] deg, the measured on it"
                                                 : "Phase, unwrapped along frequency; each curve starts in (-270, 90] deg",
                                    .xlabel = xl, .ylabel = "phase [deg]", .logx = 1, .nseries = np, .series = ps };
     fig_locks_words(b->locks, flex_arm_njoints(b->arm), locks, sizeof locks);

@@ -743,7 +743,7 @@ int plot_map_figure(plot_dest *dest, const plot_map_spec *m, char *err, size_t e
     pl.plschr(0, 1);
     set_color(FG);
     draw_title(&pg, 0.1, m->title, 1);
-    mtex("b", 2.8, 0.5, 0.5, m->xlabel);
+    mtex("b", 3.2, 0.5, 0.5, m->xlabel);
     mtex("l", 4.6, 0.5, 0.5, m->ylabel);
     /* colour bar */
     PLFLT cw, ch;

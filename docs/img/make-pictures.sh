@@ -1,6 +1,7 @@
 #!/bin/sh
-# Regenerates the README's pictures and the committed fit picture (run from the repository root
-# after `make`). Each command is the one the README shows.
+# Regenerates the README's pictures, the committed fit picture and report, and the report's
+# screenshot (run from the repository root after `make`; the screenshot needs chromium, from
+# `make deps-ci`). Each command is the one the README shows.
 set -e
 b=build/flexid
 $b bode --at 0,60,60 --input tau1 --output th1,vy2,vy3 --plot docs/img/bode-tangential.png > /dev/null
@@ -9,3 +10,14 @@ $b bode --at 0,60,60 --lock 2,3 --input tau1 --output elbow.at --zeta 0.02 --mea
 $b sweep --from 0,90,0 --to 0,15,150 --steps 61 --plot docs/img/sweep-table2.png > /dev/null
 $b map --th2 0:180:100 --th3 -180:180:100 --plot docs/img/map-lowest.png > /dev/null
 $b fit fits/table3.fit --plot fits/table3.png > /dev/null
+$b fit fits/table3.fit --cv --profile --bootstrap 100 --report fits/table3.html > /dev/null
+# the report as it opens in a browser (1100 pixels wide, shown at 0.7: the verdict down to the residuals)
+if command -v chromium > /dev/null 2>&1; then
+    profile=$(mktemp -d)
+    HOME=$profile chromium --headless --no-sandbox --disable-gpu --no-first-run --disable-extensions \
+        --host-resolver-rules="MAP * ~NOTFOUND" --user-data-dir="$profile" --hide-scrollbars --window-size=1100,2900 --force-device-scale-factor=0.7 \
+        --screenshot=docs/img/report-table3.png "file://$PWD/fits/table3.html" > /dev/null 2>&1
+    rm -rf "$profile"
+else
+    echo "make-pictures.sh: no chromium, docs/img/report-table3.png not remade" >&2
+fi
