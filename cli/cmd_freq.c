@@ -45,7 +45,9 @@ static const char sweep_usage[] =
     "crossing branches keep their ids. Output: the columns of `flexid freq` and `track`.\n"
     "`--steps N` gives N configurations from --from to --to inclusive (N >= 2).\n"
     "`--plot FILE.svg|FILE.png` draws the frequencies along the sweep, one line per track,\n"
-    "coloured by family (the paper's Table 2 as a picture, crossings visible).\n";
+    "coloured by family and labelled with its id (the paper's Table 2 as a picture, crossings\n"
+    "visible), against the angle that moves most (or the row of --configs); rigid modes are\n"
+    "not drawn.\n";
 
 typedef struct {
     const cli_model_opts *o;

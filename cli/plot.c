@@ -445,62 +445,70 @@ static void data_range(const plot_panel *p, int axis, double *lo, double *hi)
         *lo -= pad;
         *hi += pad;
     }
+    if (axis && p->nvlines) *hi += (logv ? 0.12 : 0.1) * (*hi - *lo);   /* room for the marks' labels at the top */
+}
+
+/* How the named ticks sit below the axis: each row side by side, or upright (perpendicular to
+ * the axis) when its names would overlap; heights in character heights. */
+enum { TICK_CHARS = 24 };
+static const double TICK_SCALE[2] = { 0.75, 0.85 };   /* mode labels, group names */
+typedef struct {
+    int used[2], upright[2];
+    double height[2];
+} tick_layout;
+
+static tick_layout ticks_layout(const plot_panel *p, const page *pg, double vw)
+{
+    tick_layout t = { { 0, 0 }, { 0, 0 }, { 0, 0 } };
+    double x0, x1;
+    data_range(p, 0, &x0, &x1);
+    for (int row = 0; row < 2; row++) {
+        int chars = 0;
+        double last = NAN, gap = INFINITY;   /* the closest two names of the row, on the page */
+        for (int k = 0; k < p->nticks; k++) {
+            if (p->ticks[k].row != row) continue;
+            double x = p->logx ? log10(p->ticks[k].x) : p->ticks[k].x;
+            if (!isfinite(x) || x < x0 || x > x1) continue;
+            int c = text_chars(p->ticks[k].text);
+            chars = c > chars ? c : chars;
+            if (isfinite(last)) gap = fmin(gap, fabs(x - last) / (x1 - x0) * vw);
+            last = x;
+            t.used[row] = 1;
+        }
+        if (chars > TICK_CHARS) chars = TICK_CHARS;
+        t.upright[row] = (chars + 0.8) * pg->cw * TICK_SCALE[row] > gap;
+        t.height[row] = t.upright[row] ? chars * TICK_SCALE[row] * pg->cw / pg->chx + 0.5 : 1.3 * TICK_SCALE[row];
+    }
+    return t;
 }
 
 /* Room below the axis for its numbers or named ticks and the label, in character heights. */
-static int ticks_rotated(const plot_panel *p, const page *pg, double vw)
-{
-    /* group names (row 1) stand upright when they would overlap side by side */
-    int n1 = 0, chars = 0;
-    for (int t = 0; t < p->nticks; t++)
-        if (p->ticks[t].row == 1) {
-            n1++;
-            int c = text_chars(p->ticks[t].text);
-            chars = c > chars ? c : chars;
-        }
-    return n1 > 0 && n1 * (chars + 1) * pg->cw * 0.85 > vw;
-}
-
-static int ticks_chars(const plot_panel *p, int row)
-{
-    int chars = 0;
-    for (int t = 0; t < p->nticks; t++)
-        if (p->ticks[t].row == row) {
-            int c = text_chars(p->ticks[t].text);
-            chars = c > chars ? c : chars;
-        }
-    return chars > 24 ? 24 : chars;
-}
-
 static double below_axis(const plot_panel *p, const page *pg, double vw)
 {
     if (!p->nticks) return 3.9;
-    int row1 = ticks_chars(p, 1) > 0;
-    if (!row1) return 3.9;
-    if (!ticks_rotated(p, pg, vw)) return 5.3;
-    /* upright names: their length, in character heights of this page */
-    return 4.2 + ticks_chars(p, 1) * 0.85 * pg->cw / pg->chx;
+    tick_layout t = ticks_layout(p, pg, vw);
+    return 0.6 + t.height[0] * t.used[0] + 0.4 + t.height[1] * t.used[1] + 2.2;
 }
 
 static void draw_ticks(const plot_panel *p, const frame *f, const page *pg)
 {
-    int rotated = ticks_rotated(p, pg, f->vx1 - f->vx0);
-    for (int t = 0; t < p->nticks; t++) {
-        double x = p->logx ? log10(p->ticks[t].x) : p->ticks[t].x;
+    tick_layout t = ticks_layout(p, pg, f->vx1 - f->vx0);
+    double disp[2] = { 0.6, 0.6 + t.height[0] * t.used[0] + 0.4 };   /* where each row starts, from the axis */
+    for (int k = 0; k < p->nticks; k++) {
+        double x = p->logx ? log10(p->ticks[k].x) : p->ticks[k].x;
         if (!isfinite(x) || x < f->x0 || x > f->x1) continue;
+        int row = p->ticks[k].row ? 1 : 0;
         double pos = range_pos(x, f->x0, f->x1);
-        char cut[64];
-        snprintf(cut, sizeof cut, "%s", p->ticks[t].text ? p->ticks[t].text : "");
-        if (p->ticks[t].row == 0) {
-            pl.plschr(0, 0.72);
-            mtex("b", 1.5, pos, 0.5, cut);
-            /* a tick mark up from the axis */
+        char cut[4 * TICK_CHARS + 8];
+        snprintf(cut, sizeof cut, "%.*s", (int)char_offset(p->ticks[k].text ? p->ticks[k].text : "", TICK_CHARS),
+                 p->ticks[k].text ? p->ticks[k].text : "");
+        pl.plschr(0, TICK_SCALE[row]);
+        /* upright: the name hangs down from the row's top; side by side: its middle line there */
+        if (t.upright[row]) mtex("bv", disp[row] / TICK_SCALE[row], pos, 1.0, cut);
+        else mtex("b", (disp[row] + 0.8 * TICK_SCALE[row]) / TICK_SCALE[row], pos, 0.5, cut);
+        if (row == 0) {   /* a tick mark up from the axis */
             PLFLT tx[2] = { x, x }, ty[2] = { f->y0, f->y0 + 0.015 * (f->y1 - f->y0) };
             pl.plline(2, tx, ty);
-        } else {
-            pl.plschr(0, 0.85);
-            if (rotated) mtex("bv", 2.6, pos, 1.0, cut);
-            else mtex("b", 3.0, pos, 0.5, cut);
         }
     }
     pl.plschr(0, 1);

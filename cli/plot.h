@@ -43,7 +43,7 @@ typedef struct {
     double x;
     const char *label;       /* drawn at the top of the line, upright; NULL: none */
     int color;
-    plot_style style;        /* PLOT_DASHED or PLOT_DOTTED (PLOT_LINE: solid) */
+    plot_style style;        /* PLOT_DASHED or PLOT_DOTTED (another dash pattern; PLOT_LINE: solid) */
     const char *legend;      /* legend entry (once per text) */
 } plot_vline;
 
