@@ -167,17 +167,22 @@ int html_svg(FILE *fp, const char *svg, size_t len, int figno, const char *label
     /* ids and references to them, prefixed: PLplot numbers its clip paths from 0 in every file */
     char prefix[32];
     snprintf(prefix, sizeof prefix, "f%d-", figno);
-    const char *p = body;
+    /* the next place of each kind, searched again only once passed: one pass over the picture */
+    static const char *const kinds[3] = { "id=\"", "url(#", "href=\"#" };
+    const char *at[3] = { NULL, NULL, NULL }, *p = body;
     while (p < close) {
-        const char *id = find(p, close, "id=\"");
-        while (id && strchr(" \n\t", id[-1]) == NULL) id = find(id + 4, close, "id=\"");   /* an attribute id, not xid */
-        const char *ref = find(p, close, "url(#"), *hr = find(p, close, "href=\"#");
-        const char *next = id, *after = NULL;
-        size_t skip = 4;
-        if (ref && (!next || ref < next)) { next = ref; skip = 5; }
-        if (hr && (!next || hr < next)) { next = hr; skip = 7; }
-        if (!next) { fwrite(p, 1, (size_t)(close - p), fp); break; }
-        after = next + skip;
+        for (int k = 0; k < 3; k++)
+            if (!at[k] || at[k] < p) {
+                at[k] = find(p, close, kinds[k]);
+                /* an attribute id, not the end of another name (xid=) */
+                while (k == 0 && at[k] && strchr(" \n\t", at[k][-1]) == NULL) at[k] = find(at[k] + 4, close, kinds[k]);
+                if (!at[k]) at[k] = close;
+            }
+        int next = 0;
+        for (int k = 1; k < 3; k++)
+            if (at[k] < at[next]) next = k;
+        if (at[next] >= close) { fwrite(p, 1, (size_t)(close - p), fp); break; }
+        const char *after = at[next] + strlen(kinds[next]);
         fwrite(p, 1, (size_t)(after - p), fp);
         fputs(prefix, fp);
         p = after;

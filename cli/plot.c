@@ -645,13 +645,14 @@ int plot_figure(plot_dest *dest, int npanels, const plot_panel *panels, char *er
     char tmp[4096];
     if (npanels < 1) { snprintf(err, errlen, "%s: nothing to plot", dest->path ? dest->path : "picture"); return -1; }
     default_size(dest, 1000, npanels == 1 ? 600 : 150 + 300 * npanels);
-    page pg;
-    if (begin(dest, dest->width, dest->height, tmp, sizeof tmp, &pg, err, errlen)) return -1;
-    /* one legend column for every panel, so that the panels line up */
     legend_entry *e = malloc(LEGEND_MAX * sizeof *e);
+    if (!e) { snprintf(err, errlen, "out of memory"); return -1; }
+    page pg;
+    if (begin(dest, dest->width, dest->height, tmp, sizeof tmp, &pg, err, errlen)) { free(e); return -1; }
+    /* one legend column for every panel, so that the panels line up */
     double lw = 0;
     double left = 0.095;
-    for (int i = 0; e && i < npanels; i++) lw = fmax(lw, legend_width(&pg, e, panel_legend(&panels[i], 0.6, e)));
+    for (int i = 0; i < npanels; i++) lw = fmax(lw, legend_width(&pg, e, panel_legend(&panels[i], 0.6, e)));
     double right = lw > 0 ? 1 - fmin(lw, 0.36) - 0.03 : 0.965, vw = right - left;
     /* heights: each panel's title above it, its axis labels below, the rest shared */
     double room = 1 - 0.02, need = 0;
@@ -665,7 +666,7 @@ int plot_figure(plot_dest *dest, int npanels, const plot_panel *panels, char *er
         draw_title(&pg, left, dest->title, 1.1);
     }
     double h = (room - need) / npanels;
-    for (int i = 0; e && i < npanels; i++) {
+    for (int i = 0; i < npanels; i++) {
         const plot_panel *p = &panels[i];
         top -= 2.6 * pg.ch;
         draw_panel(p, &pg, left, right, top - h, top);
