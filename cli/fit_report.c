@@ -202,7 +202,7 @@ double fit_config_rms(const ident_config *cf, const ident_residual *res, int *pa
     return *paired ? sqrt(s / *paired) : NAN;
 }
 
-static void print_summary(FILE *fp, const char *what, const ident_summary *s)
+void fit_print_summary(FILE *fp, const char *what, const ident_summary *s)
 {
     fprintf(fp, "%s: RMS relative residual ", what);
     if (isfinite(s->rms)) fprintf(fp, "%.2f%%", 100 * s->rms);
@@ -377,11 +377,11 @@ void fit_print_report(FILE *fp, const ident_fit *f, const ident_data *d, const c
     if (s.starts > 0) {   /* --evaluate has one set of values: no before/after */
         fprintf(fp, "Before (initial parameters)\n");
         print_residual_table(fp, d, before, m, omega, 0);
-        print_summary(fp, "before", &s.before);
+        fit_print_summary(fp, "before", &s.before);
         fprintf(fp, "\nAfter (fitted parameters)\n");
     } else fprintf(fp, "At the given parameters\n");
     print_residual_table(fp, d, after, m, omega, 1);
-    print_summary(fp, s.starts > 0 ? "after" : "at the given values", &s.after);
+    fit_print_summary(fp, s.starts > 0 ? "after" : "at the given values", &s.after);
 
     fprintf(fp, "\nPer configuration (RMS relative residual of the paired peaks)\n%-12s %5s %6s %9s %6s %9s\n",
             "config", "peaks", "paired", "before", "paired", "after");

@@ -32,6 +32,8 @@ void fit_format_interval(const ident_param *p, char *buf, size_t len);
 /* The goodness-of-fit lines (chi-square or residual scale, the loss, the outlier test), each
  * ending in a newline. */
 void fit_print_goodness(FILE *fp, const ident_fit *f);
+/* "before: RMS relative residual 18.23% over 8 paired peaks; 3 unpaired; cost 3.2658", a line. */
+void fit_print_summary(FILE *fp, const char *what, const ident_summary *s);
 /* How the minima's likelihood ratio is defined, in words. */
 const char *fit_likelihood_formula(const ident_fit *f);
 

@@ -312,7 +312,9 @@ static int fit_residuals(page *pg, const report_fit_input *in, const ident_fit_s
     const ident_residual *held = ident_fit_cv_residuals(f);
     fputs("<section id=\"residuals\">\n<h2>Residuals</h2>\n<p>", fp);
     html_capture c;
-    if (html_capture_open(&c)) {
+    if (html_capture_open(&c)) {   /* the text report's summary lines and goodness of fit */
+        if (searched) fit_print_summary(c.fp, "before", &s->before);
+        fit_print_summary(c.fp, searched ? "after" : "at the given values", &s->after);
         fit_print_goodness(c.fp, f);
         html_capture_put_lines(&c, fp);
     }
@@ -360,7 +362,7 @@ static int fit_residuals(page *pg, const report_fit_input *in, const ident_fit_s
     fputs("<h3>Per peak</h3>\n<table>\n<tr><th class=\"l\">config</th>", fp);
     for (int j = 0; j < nj; j++) fprintf(fp, "<th>theta%d</th>", j + 1);
     fprintf(fp, "<th class=\"l\">family</th><th>measured [%s]</th>", ident_unit_name(m->unit));
-    if (searched) fputs("<th>before: mode</th><th>before: residual</th>", fp);
+    if (searched) fprintf(fp, "<th>before: predicted [%s]</th><th>before: mode</th><th>before: residual</th>", ident_unit_name(m->unit));
     fprintf(fp, "<th>predicted [%s]</th><th>mode</th><th>residual</th><th>z</th>", ident_unit_name(m->unit));
     if (held) fputs("<th>left out: residual</th>", fp);
     fputs("<th class=\"l\">flag</th></tr>\n", fp);
@@ -378,6 +380,8 @@ static int fit_residuals(page *pg, const report_fit_input *in, const ident_fit_s
         for (int j = 0; j < nj; j++) fprintf(fp, "<td>%.2f</td>", cf.deg[j]);
         fprintf(fp, "<td class=\"l\">%c</td><td>%.4f</td>", p->family ? p->family : '*', fit_shown(p->freq, p->unit, m, omega));
         if (searched) {
+            if (before[k].mode) fprintf(fp, "<td>%.4f</td>", fit_shown(before[k].predicted, p->unit, m, omega));
+            else fputs("<td>-</td>", fp);
             fprintf(fp, "<td>%s</td><td>", lb);
             if (before[k].mode) fprintf(fp, "%+.2f%%", 100 * before[k].rel);
             else fputs(p->family == 'x' ? "ignored" : "unpaired", fp);
