@@ -47,7 +47,7 @@ static const char style[] =
     ".verdict.bad{border-color:#c62828;background:#fdecea}\n"
     "table{border-collapse:collapse;margin:.4em 0 1em;font-size:.86em}"
     "th,td{border:1px solid #c8c8c8;padding:.15em .5em;text-align:right;vertical-align:top}"
-    "th{background:#f0f0f0}.l{text-align:left}\n"
+    "th{background:#f0f0f0}.l{text-align:left}table.wide{font-size:.78em}\n"
     "tr.outlier td{background:#fde0dc}tr.unpaired td{background:#fff2c6}tr.ignored td{color:#777}"
     "tr.standsout td{background:#fde0dc}tr.best td{font-weight:bold}\n"
     "ul.warnings li{margin:.2em 0}.none{color:#555}\n"

@@ -359,7 +359,7 @@ static int fit_residuals(page *pg, const report_fit_input *in, const ident_fit_s
     }
     fputs("</table>\n", fp);
 
-    fputs("<h3>Per peak</h3>\n<table>\n<tr><th class=\"l\">config</th>", fp);
+    fputs("<h3>Per peak</h3>\n<table class=\"wide\">\n<tr><th class=\"l\">config</th>", fp);
     for (int j = 0; j < nj; j++) fprintf(fp, "<th>theta%d</th>", j + 1);
     fprintf(fp, "<th class=\"l\">family</th><th>measured [%s]</th>", ident_unit_name(m->unit));
     if (searched) fprintf(fp, "<th>before: predicted [%s]</th><th>before: mode</th><th>before: residual</th>", ident_unit_name(m->unit));
