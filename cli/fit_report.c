@@ -203,7 +203,6 @@ static void print_residual_table(FILE *fp, const ident_data *d, const ident_resi
     }
 }
 
-/* RMS relative residual of the paired peaks of one config; NAN if none. */
 int fit_has_tests(const ident_data *d)
 {
     for (int c = 0; c < ident_data_nconfigs(d); c++)
@@ -212,7 +211,7 @@ int fit_has_tests(const ident_data *d)
 }
 
 /* The modes each test should have shown clearly that no peak matched. */
-static void print_missed(FILE *fp, const ident_fit *f, const ident_data *d, const cli_model_opts *m, double omega)
+void fit_print_missed(FILE *fp, const ident_fit *f, const ident_data *d, const cli_model_opts *m, double omega)
 {
     if (!fit_has_tests(d)) return;
     int n = ident_fit_missed(f, NULL, 0);
@@ -241,7 +240,7 @@ double fit_config_rms(const ident_config *cf, const ident_residual *res, int *pa
     return *paired ? sqrt(s / *paired) : NAN;
 }
 
-static void print_summary(FILE *fp, const char *what, const ident_summary *s)
+void fit_print_summary(FILE *fp, const char *what, const ident_summary *s)
 {
     fprintf(fp, "%s: RMS relative residual ", what);
     if (isfinite(s->rms)) fprintf(fp, "%.2f%%", 100 * s->rms);
@@ -251,11 +250,46 @@ static void print_summary(FILE *fp, const char *what, const ident_summary *s)
     fprintf(fp, "; cost %.6g\n", s->cost);
 }
 
-static void print_goodness(FILE *fp, const ident_fit *f, const ident_fit_summary *s)
+const char *fit_peak_flag(const ident_residual *r)
 {
+    return r->flags & IDENT_PEAK_IGNORED ? "ignored" : r->flags & IDENT_PEAK_UNPAIRED ? "unpaired"
+           : r->flags & IDENT_PEAK_OUTLIER ? "outlier" : "";
+}
+
+const char *fit_interval_kind(const ident_fit *f)
+{
+    ident_fit_summary s;
+    ident_fit_get_summary(f, &s);
+    int profiled = 0;
+    for (int j = 0; j < ident_fit_nfree(f); j++) {
+        ident_param p;
+        ident_fit_param(f, j, &p);
+        profiled |= p.profiled;
+    }
+    return profiled ? "profile likelihood"
+           : s.has_sigma ? "normal quantile, sigma taken as known" : "t-quantile at the residual degrees of freedom";
+}
+
+void fit_format_interval(const ident_param *p, char *buf, size_t len)
+{
+    if (isfinite(p->ci_low) && isfinite(p->ci_high))
+        snprintf(buf, len, "%s%.4g, %.4g%s", p->ci_open & 1 ? "(" : "[", p->ci_low, p->ci_high, p->ci_open & 2 ? ")" : "]");
+    else snprintf(buf, len, "-");
+}
+
+const char *fit_likelihood_formula(const ident_fit *f)
+{
+    ident_fit_summary s;
+    ident_fit_get_summary(f, &s);
+    return s.has_sigma ? "exp(-(chi2 - chi2_best) / 2)" : "(S_best / S)^(n/2), n the peaks taking part";
+}
+
+void fit_print_goodness(FILE *fp, const ident_fit *f)
+{
+    ident_fit_summary sum, *s = &sum;
+    ident_fit_get_summary(f, s);
     double scale;
     ident_loss loss = ident_fit_get_loss(f, &scale);
-    fprintf(fp, "\nGoodness of fit\n");
     if (s->has_sigma && s->dof > 0)
         fprintf(fp, "chi-square %.4g at %d degrees of freedom: chi2/dof %.3g, p = %.3g (the chance of a worse fit from "
                     "noise of the given sigma alone)\n", s->chi2, s->dof, s->chi2 / s->dof, s->chi2_p);
@@ -271,15 +305,14 @@ static void print_goodness(FILE *fp, const ident_fit *f, const ident_fit_summary
 
 static void print_parameters(FILE *fp, const ident_fit *f, const ident_fit_summary *s)
 {
-    int nf = ident_fit_nfree(f), profiled = 0, open = 0;
+    int nf = ident_fit_nfree(f), open = 0;
+    (void)s;
     for (int j = 0; j < nf; j++) {
         ident_param p;
         ident_fit_param(f, j, &p);
-        profiled |= p.profiled;
         open |= p.ci_open;
     }
-    fprintf(fp, "\nParameters (95%% intervals: %s)\n", profiled ? "profile likelihood"
-            : s->has_sigma ? "normal quantile, sigma taken as known" : "t-quantile at the residual degrees of freedom");
+    fprintf(fp, "\nParameters (95%% intervals: %s)\n", fit_interval_kind(f));
     fprintf(fp, "%-8s %14s %12s %8s %27s %12s %12s %12s\n", "name", "value", "stderr", "rel_se", "95% interval", "initial",
             "lower", "upper");
     for (int j = 0; j < nf; j++) {
@@ -288,11 +321,9 @@ static void print_parameters(FILE *fp, const ident_fit *f, const ident_fit_summa
         fprintf(fp, "%-8s %14.8g ", p.name, p.value);
         if (isfinite(p.se)) fprintf(fp, "%12.4g %7.1f%% ", p.se, 100 * p.rel_se);
         else fprintf(fp, "%12s %8s ", "undetermined", "-");
-        if (isfinite(p.ci_low) && isfinite(p.ci_high)) {
-            char iv[64];
-            snprintf(iv, sizeof iv, "%s%.4g, %.4g%s", p.ci_open & 1 ? "(" : "[", p.ci_low, p.ci_high, p.ci_open & 2 ? ")" : "]");
-            fprintf(fp, "%27s", iv);
-        } else fprintf(fp, "%27s", "-");
+        char iv[64];
+        fit_format_interval(&p, iv, sizeof iv);
+        fprintf(fp, "%27s", iv);
         fprintf(fp, " %12.6g %12.6g %12.6g\n", p.initial, p.lower, p.upper);
     }
     if (open) fprintf(fp, "an end written ( or ) reached the bound before the cost rose far enough: the data do not close it\n");
@@ -316,8 +347,7 @@ static void print_basins(FILE *fp, const ident_fit *f, const ident_fit_summary *
         fputc('\n', fp);
     }
     if (nb > 8) fprintf(fp, "(and %d more, each worse)\n", nb - 8);
-    fprintf(fp, "likelihood ratio = L(minimum) / L(best) = %s\n",
-            s->has_sigma ? "exp(-(chi2 - chi2_best) / 2)" : "(S_best / S)^(n/2), n the peaks taking part");
+    fprintf(fp, "likelihood ratio = L(minimum) / L(best) = %s\n", fit_likelihood_formula(f));
     if (s->unconverged) fprintf(fp, "%d start%s ended without converging (maxeval reached or the model failed): not counted\n",
                                 s->unconverged, s->unconverged > 1 ? "s" : "");
 }
@@ -388,11 +418,11 @@ void fit_print_report(FILE *fp, const ident_fit *f, const ident_data *d, const c
     if (s.starts > 0) {   /* --evaluate has one set of values: no before/after */
         fprintf(fp, "Before (initial parameters)\n");
         print_residual_table(fp, d, before, m, omega, 0);
-        print_summary(fp, "before", &s.before);
+        fit_print_summary(fp, "before", &s.before);
         fprintf(fp, "\nAfter (fitted parameters)\n");
     } else fprintf(fp, "At the given parameters\n");
     print_residual_table(fp, d, after, m, omega, 1);
-    print_summary(fp, s.starts > 0 ? "after" : "at the given values", &s.after);
+    fit_print_summary(fp, s.starts > 0 ? "after" : "at the given values", &s.after);
 
     fprintf(fp, "\nPer configuration (RMS relative residual of the paired peaks)\n%-12s %5s %6s %9s %6s %9s\n",
             "config", "peaks", "paired", "before", "paired", "after");
@@ -407,8 +437,9 @@ void fit_print_report(FILE *fp, const ident_fit *f, const ident_data *d, const c
         print_pct(fp, a);
         fprintf(fp, "%s\n", ident_fit_config_flagged(f, c) ? "  stands out" : "");
     }
-    print_missed(fp, f, d, m, omega);
-    print_goodness(fp, f, &s);
+    fit_print_missed(fp, f, d, m, omega);
+    fprintf(fp, "\nGoodness of fit\n");
+    fit_print_goodness(fp, f);
     print_parameters(fp, f, &s);
     const double *corr = ident_fit_correlations(f), *sv = ident_fit_singular_values(f);
     fprintf(fp, "\nCorrelations (of the determined parameters)\n%-8s", "");
