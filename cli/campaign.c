@@ -1,11 +1,12 @@
 /* campaign.c: from a campaign manifest to measured peaks (campaign.h). */
 #include "campaign.h"
+#include "fit_report.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-enum { MAX_FOUND = 256 };
+enum { MAX_FOUND = 256, MODEL_POINTS = 600 };
 
 /* Inside one of the test's excluded ranges. */
 static int excluded(const fio_test *t, double f)
@@ -104,4 +105,140 @@ void campaign_free(campaign *c)
     free(c->peaks);
     ident_data_free(c->data);
     memset(c, 0, sizeof *c);
+}
+
+/* ---------------------------------------------------------------- report panels */
+
+/* Memory the panels point into: one list of blocks freed together. */
+typedef struct block { struct block *next; double data[]; } block;
+
+static void *take(campaign_panels *p, size_t bytes)
+{
+    block *b = malloc(sizeof *b + bytes);
+    if (!b) return NULL;
+    b->next = p->mem;
+    p->mem = b;
+    return b->data;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* The panel of test i: its sweep, the model at the fitted values, the marks. 0 or -1. */
+static int make_panel(campaign_panels *p, int i, const campaign *c, const ident_data *d, const ident_fit *f,
+                      flex_ws *ws, const ident_missed *missed, int nmissed)
+{
+    const fio_test *t = &c->tests[i];
+    const ident_sweep *s = c->sweeps[i];
+    const flex_arm *arm = ident_fit_arm(f);
+    const ident_residual *res = ident_fit_residuals(f, 1);
+    fig_test *ft = &p->tests[i];
+    ident_config cf;
+    if (ident_data_config(d, i, &cf) != IDENT_OK) return -1;
+    int n = s->n, nj = flex_arm_njoints(arm);
+    double factor = ident_unit_factor(s->unit, flex_arm_omega(arm));
+    double *w = take(p, 3 * (size_t)n * sizeof *w), *zs = take(p, (size_t)(cf.npeaks + 1) * sizeof *zs);
+    double *pf = take(p, (size_t)(cf.npeaks + 1) * sizeof *pf), *mf = take(p, (size_t)(nmissed + 1) * sizeof *mf);
+    char (*pl)[8] = take(p, (size_t)(cf.npeaks + 1) * sizeof *pl), (*ml)[8] = take(p, (size_t)(nmissed + 1) * sizeof *ml);
+    const char **plp = take(p, (size_t)(cf.npeaks + 1) * sizeof *plp), **mlp = take(p, (size_t)(nmissed + 1) * sizeof *mlp);
+    double *xlo = take(p, (size_t)(t->nexclude + 1) * sizeof *xlo), *xhi = take(p, (size_t)(t->nexclude + 1) * sizeof *xhi);
+    char *title = take(p, 512), *note = take(p, 256);
+    if (!w || !zs || !pf || !mf || !pl || !ml || !plp || !mlp || !xlo || !xhi || !title || !note) return -1;
+    double *mag = w + n, *ph = mag + n;
+    /* the model's damping: what the test's peaks say (their median), else 1% */
+    int nz = 0, paired = 0;
+    for (int k = 0; k < cf.npeaks; k++) {
+        int pk = cf.peak[k];
+        if (c->peaks && isfinite(c->peaks[pk].zeta) && c->peaks[pk].zeta > 0) zs[nz++] = c->peaks[pk].zeta;
+        if (res[pk].mode) {
+            pf[paired] = ident_data_peak(d, pk)->freq;
+            fit_mode_label(&res[pk], pl[paired]);
+            plp[paired] = pl[paired];
+            paired++;
+        }
+    }
+    qsort(zs, (size_t)nz, sizeof *zs, cmp_double);
+    double zeta = nz ? (nz % 2 ? zs[nz / 2] : (zs[nz / 2 - 1] + zs[nz / 2]) / 2) : 0.01;
+    double th[FLEX_MAX_JOINTS];
+    for (int j = 0; j < nj; j++) th[j] = cli_rad(t->deg[j]);
+    char msg[IDENT_ERRLEN];
+    for (int k = 0; k < n; k++) w[k] = s->freq[k] / factor;
+    if (flex_ws_set_locks(ws, t->locks) != FLEX_OK || flex_eval(ws, th, FLEX_WANT_SHAPES) != FLEX_OK
+        || ident_response(ws, t->input, t->output, zeta, n, w, mag, ph, msg) != IDENT_OK) {
+        fprintf(stderr, "flexid: test %s: the model's response: %s\n", t->id, flex_ws_errmsg(ws)[0] ? flex_ws_errmsg(ws) : msg);
+        return -1;
+    }
+    /* the measuring chain's gain is unknown: the model's line is moved by the mean dB offset */
+    double off = 0;
+    int no = 0;
+    for (int k = 0; k < n; k++)
+        if (s->mag[k] > 0 && mag[k] > 0) { off += log(s->mag[k] / mag[k]); no++; }
+    off = no ? exp(off / no) : 1;
+    /* the line on at most MODEL_POINTS of the sweep's points (a page stays small; 0.5% steps
+     * still resolve a 1% damped peak), back in the sweep's unit for the axis */
+    int stride = (n + MODEL_POINTS - 1) / MODEL_POINTS, nl = 0;
+    for (int k = 0; k < n; k += stride, nl++) {
+        mag[nl] = mag[k] * off;
+        ph[nl] = ph[k];
+        w[nl] = s->freq[k];
+    }
+    int nm = 0;
+    for (int k = 0; k < nmissed; k++)
+        if (missed[k].config == i) {
+            mf[nm] = missed[k].freq;
+            snprintf(ml[nm], sizeof ml[nm], "%c%d", missed[k].family == FLEX_FAM_T ? 'T' : 'R', missed[k].label);
+            mlp[nm] = ml[nm];
+            nm++;
+        }
+    for (int k = 0; k < t->nexclude; k++) {
+        xlo[k] = t->exclude[k][0];
+        xhi[k] = t->exclude[k][1];
+    }
+    char words[128], at[160], locks[96];
+    fig_output_kind(arm, t->output, words, sizeof words);
+    fig_angles_words(t->deg, nj, at, sizeof at);
+    fig_locks_words(t->locks, nj, locks, sizeof locks);
+    snprintf(title, 512, "Test %s: torque on joint %d, %s, at %s, %s", t->id, t->input, words, at, locks);
+    snprintf(note, 256, "%d peak%s found, %d paired, %d clearly visible mode%s missed; model damping %.3g (median of the "
+             "peaks), its gain matched to the sweep", cf.npeaks, cf.npeaks == 1 ? "" : "s", paired, nm, nm == 1 ? "" : "s", zeta);
+    *ft = (fig_test){ .title = title, .unit_label = ident_unit_name(s->unit), .n = n, .freq = s->freq, .mag = s->mag,
+                      .phase = s->phase, .nmodel = nl, .model_freq = w, .model_mag = mag, .model_phase = s->phase ? ph : NULL,
+                      .npaired = paired, .paired_freq = pf, .paired_label = plp, .nmissed = nm, .missed_freq = mf,
+                      .missed_label = mlp, .nexcluded = t->nexclude, .excluded_lo = xlo, .excluded_hi = xhi,
+                      .band_lo = s->freq[0], .band_hi = s->freq[n - 1] };
+    p->notes[i] = note;
+    return 0;
+}
+
+int campaign_make_panels(campaign_panels *p, const campaign *c, const ident_data *d, const ident_fit *f)
+{
+    memset(p, 0, sizeof *p);
+    flex_ws *ws = flex_ws_new(ident_fit_arm(f));
+    int nmissed = ident_fit_missed(f, NULL, 0);
+    ident_missed *missed = take(p, (size_t)(nmissed + 1) * sizeof *missed);
+    p->tests = take(p, (size_t)c->ntests * sizeof *p->tests);
+    p->notes = take(p, (size_t)c->ntests * sizeof *p->notes);
+    int rc = EXIT_OK;
+    if (!ws || !missed || !p->tests || !p->notes) rc = cli_error("out of memory");
+    else {
+        ident_fit_missed(f, missed, nmissed);
+        for (int i = 0; i < c->ntests && rc == EXIT_OK; i++)
+            if (make_panel(p, i, c, d, f, ws, missed, nmissed)) rc = cli_fail(EXIT_COMPUTE, "test %s: no panel", c->tests[i].id);
+        p->n = c->ntests;
+    }
+    flex_ws_free(ws);
+    if (rc) campaign_panels_free(p);
+    return rc;
+}
+
+void campaign_panels_free(campaign_panels *p)
+{
+    for (block *b = p->mem, *next; b; b = next) {
+        next = b->next;
+        free(b);
+    }
+    memset(p, 0, sizeof *p);
 }

@@ -6,6 +6,7 @@
 #define CLI_CAMPAIGN_H
 
 #include "cli.h"
+#include "figures.h"
 #include "output.h"
 
 /* What the peak finder said of each peak beyond its frequency (indexed by data peak). */
@@ -31,5 +32,20 @@ typedef struct {
  * output may be a sweep). EXIT_OK, or EXIT_USAGE after a message naming the file and line. */
 int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, double prominence, cli_outs *outs);
 void campaign_free(campaign *c);   /* NULL-safe, also after a failed load */
+
+/* The report's panel of every test (figures.h) after a fit of the campaign's data d: the
+ * measured sweep, the calibrated model's response at the test (its gain matched to the sweep's:
+ * the absolute gain of a measurement chain is not the model's; its damping the median of the
+ * test's peaks), the paired peaks with their modes, the missed modes, the excluded ranges,
+ * and a line of words per test. Owned by the panels; EXIT_OK or EXIT_COMPUTE after a message. */
+typedef struct {
+    int n;
+    fig_test *tests;
+    char **notes;
+    void *mem;                /* everything the panels point to */
+} campaign_panels;
+
+int campaign_make_panels(campaign_panels *p, const campaign *c, const ident_data *d, const ident_fit *f);
+void campaign_panels_free(campaign_panels *p);
 
 #endif

@@ -511,7 +511,14 @@ int cmd_fit(int argc, char **argv)
     if (rc == EXIT_OK && report) {
         report_fit_input ri = { .fit = f, .data = d, .model = &m, .data_path = data_path,
                                 .spec_path = spec_given ? input : NULL };
-        if (report_fit(report, &ri, err, sizeof err)) rc = cli_error("--report %s", err);
+        campaign_panels panels = { 0 };
+        if (a.campaign && (rc = campaign_make_panels(&panels, &camp, d, f)) == EXIT_OK) {
+            ri.ntests = panels.n;
+            ri.tests = panels.tests;
+            ri.test_notes = (const char *const *)panels.notes;
+        }
+        if (rc == EXIT_OK && report_fit(report, &ri, err, sizeof err)) rc = cli_error("--report %s", err);
+        campaign_panels_free(&panels);
     }
     if (pout) write_params(cli_out_fp(pout), f);
     if (rout) write_residuals(cli_out_fp(rout), d, ident_fit_residuals(f, 1), &m, omega);

@@ -143,6 +143,19 @@ static const char *external_reference(const char *s, const char *end)
     return NULL;
 }
 
+/* n bytes of markup with the indentation after each line break left out: PLplot indents every
+ * attribute of every element, a third of a picture's bytes. */
+static void put_squeezed(FILE *fp, const char *p, size_t n)
+{
+    for (const char *end = p + n; p < end;) {
+        const char *nl = memchr(p, '\n', (size_t)(end - p));
+        const char *stop = nl ? nl + 1 : end;
+        fwrite(p, 1, (size_t)(stop - p), fp);
+        p = stop;
+        while (nl && p < end && (*p == ' ' || *p == '\t')) p++;
+    }
+}
+
 int html_svg(FILE *fp, const char *svg, size_t len, int figno, const char *label, char *err, size_t errlen)
 {
     const char *end = svg + len, *root = find(svg, end, "<svg"), *close = NULL;
@@ -181,9 +194,9 @@ int html_svg(FILE *fp, const char *svg, size_t len, int figno, const char *label
         int next = 0;
         for (int k = 1; k < 3; k++)
             if (at[k] < at[next]) next = k;
-        if (at[next] >= close) { fwrite(p, 1, (size_t)(close - p), fp); break; }
+        if (at[next] >= close) { put_squeezed(fp, p, (size_t)(close - p)); break; }
         const char *after = at[next] + strlen(kinds[next]);
-        fwrite(p, 1, (size_t)(after - p), fp);
+        put_squeezed(fp, p, (size_t)(after - p));
         fputs(prefix, fp);
         p = after;
     }
