@@ -39,9 +39,11 @@ static const char fit_usage[] =
     "--campaign MANIFEST.csv finds the peaks of every test's sweep (as `flexid peaks --campaign`)\n"
     "and fits them in one step; frequencies stay in each sweep's unit, so omega can be freed.\n"
     "Where a test is known (a campaign, or input and output columns in DATA.csv) a peak pairs only\n"
-    "with a mode that test shows: inside its swept band, outside its excluded ranges, and at most\n"
-    "--visible-db below the test's strongest mode in that input-output response (modal residues);\n"
-    "the report lists the modes a test shows clearly (within --clear-db) that no peak matched.\n"
+    "with a mode that test shows: never with one its input and output do not reach (a zero modal\n"
+    "residue), and at a growing cost with one outside the swept band, inside an excluded range or\n"
+    "more than --visible-db below the test's strongest mode (a continuous cost, so that the search\n"
+    "meets no jumps). The report lists the modes a test shows clearly (within --clear-db of its\n"
+    "strongest, in the band) that no peak matched.\n"
     "\n"
     "  --free LIST        parameters to fit (default k,kt,m,jtip)\n"
     "  --bound N=LO:HI    bounds (default: [v/20, 20 v] on a log scale for a value v > 0,\n"
@@ -64,7 +66,8 @@ static const char fit_usage[] =
     "  --evaluate         no search: the report and outputs at the initial values (with\n"
     "                     --params-in, a calibration made before judged on these data)\n"
     "  --params-in F      parameter values from a --params-out CSV (before --set)\n"
-    "  --visible-db DB    how far below its test's strongest mode a mode may pair (default 40)\n"
+    "  --visible-db DB    how far below its test's strongest mode a mode pairs freely (default\n"
+    "                     60); weaker modes cost more, unreached ones never pair\n"
     "  --clear-db DB      a mode within DB of the strongest is one its test shows clearly: listed\n"
     "                     when no peak matched it (default 20)\n"
     "  --missed-cost C    cost of each such missed mode, as of an unpaired peak (default 0)\n"
@@ -365,7 +368,7 @@ int cmd_fit(int argc, char **argv)
     };
     static const cli_command cmd = { "fit", fit_usage, CO_ARM | CO_SET | CO_UNIT, options, fit_option, 0, 1 };
     cli_model_opts m;
-    fit_args a = { .seed = -1, .loss = IDENT_LOSS_L2, .loss_scale = 0.05, .unpaired = NAN, .visible_db = 40, .clear_db = 20,
+    fit_args a = { .seed = -1, .loss = IDENT_LOSS_L2, .loss_scale = 0.05, .unpaired = NAN, .visible_db = 60, .clear_db = 20,
                    .prominence = 6 };
     int first, pr = cli_parse(argc, argv, &cmd, &m, &a, &first);
     if (pr >= 0) return pr;

@@ -26,6 +26,19 @@ static int same_minimum(const ident_fit *f, const double *x, double fx, const do
     return 1;
 }
 
+int ident_best_count(const ident_fit *f, int ns)
+{
+    int best = -1, n = 0;
+    for (int s = 0; s < ns; s++)
+        if (f->start_f[s] < 1e30 && ident_converged(f->start_status[s]) && (best < 0 || f->start_f[s] < f->start_f[best]))
+            best = s;
+    for (int s = 0; best >= 0 && s < ns; s++)
+        n += f->start_f[s] < 1e30 && ident_converged(f->start_status[s])
+             && same_minimum(f, &f->start_x[IDENT_MAX_FREE * best], f->start_f[best], &f->start_x[IDENT_MAX_FREE * s],
+                             f->start_f[s]);
+    return n;
+}
+
 /* Minimum b's point on the search scale. */
 static void basin_x(const ident_fit *f, const ident_basin *b, double *x)
 {

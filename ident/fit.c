@@ -324,14 +324,26 @@ ident_status ident_fit_run(ident_fit *f)
     memset(&f->sum, 0, sizeof f->sum);
     ident_status st = ident_fit_residuals_now(f, f->d, f->before, &f->sum.before);
     if (st) return st;
-    int ns = ident_starts_of(o);
-    f->start_f = malloc((size_t)ns * sizeof *f->start_f);
-    f->start_x = malloc((size_t)ns * IDENT_MAX_FREE * sizeof *f->start_x);
-    f->start_status = malloc((size_t)ns * sizeof *f->start_status);
+    /* the default number of starts grows while few of them agree on the best minimum: doubled
+     * until AGREE starts reach it, up to IDENT_STARTS_AUTO_MAX (the same seed, the same points) */
+    enum { AGREE = 3 };
+    int ns = ident_starts_of(o), cap = o->starts == IDENT_STARTS_AUTO ? IDENT_STARTS_AUTO_MAX : ns;
+    if (cap < ns) cap = ns;
+    f->start_f = malloc((size_t)cap * sizeof *f->start_f);
+    f->start_x = malloc((size_t)cap * IDENT_MAX_FREE * sizeof *f->start_x);
+    f->start_status = malloc((size_t)cap * sizeof *f->start_status);
     if (!f->start_f || !f->start_x || !f->start_status) return fail(f, IDENT_ENOMEM, "out of memory");
-    f->nstarts = ns;
+    fit_opts run = *o;
+    run.starts = ns;
     search_result sr = { .start_f = f->start_f, .start_x = f->start_x, .start_status = f->start_status };
-    st = ident_search(f->arm, f->d, o, &sr, f->errmsg);
+    st = ident_search(f->arm, f->d, &run, &sr, f->errmsg);
+    f->nstarts = ns;
+    while (!st && !sr.stopped && ns < cap && ident_best_count(f, ns) < AGREE) {
+        sr.first = ns;
+        ns = run.starts = 2 * ns < cap ? 2 * ns : cap;
+        st = ident_search(f->arm, f->d, &run, &sr, f->errmsg);
+        f->nstarts = ns;
+    }
     if (st) return st;
     for (int j = 0; j < nf; j++) f->value[j] = ident_to_param(o, j, sr.best_x[j]);
     f->search_best = sr.best_f;

@@ -63,7 +63,7 @@ typedef struct {
     void *cancel_ctx;
 } fit_opts;
 
-/* The default levels of a test's modes: 40 dB visible, 20 dB clear, no cost (visibility.c). */
+/* The default levels of a test's modes: 60 dB visible, 20 dB clear, no cost (visibility.c). */
 void ident_default_visibility(fit_opts *o);
 /* The cost of leaving a peak of weight 1 unpaired under these settings. */
 double ident_unpaired_cost(const fit_opts *o);
@@ -101,10 +101,10 @@ typedef struct {
     double freq[FLEX_MAX_COORDS];
     flex_family fam[FLEX_MAX_COORDS];
     int mode_of[IDENT_MAX_PEAKS_PER_CONFIG];     /* per peak of the config, -1 unpaired */
-    /* with a test: each mode's level in its response (dB), whether a peak may pair with it
-     * and whether the test shows it clearly; the clear modes no peak took */
-    double level[FLEX_MAX_COORDS];
-    unsigned char allowed[FLEX_MAX_COORDS], clear[FLEX_MAX_COORDS];
+    /* with a test: each mode's level in its response (dB), the extra cost of pairing with it
+     * (INFINITY: never) and whether the test shows it clearly; the clear modes no peak took */
+    double level[FLEX_MAX_COORDS], extra[FLEX_MAX_COORDS];
+    unsigned char clear[FLEX_MAX_COORDS];
     int nmissed, missed[FLEX_MAX_COORDS];
     double dl[IDENT_MAX_FREE][FLEX_MAX_COORDS];  /* d lambda_m / d p_j */
 } config_eval;
@@ -122,7 +122,7 @@ double ident_residual_slope(const evaluator *ev, const config_eval *ce, int c, i
 /* The objective at the arm's current parameters; with grad (nfree, natural units) its gradient
  * at the current pairing; with res every peak's outcome; with sum the summary. -1 on failure. */
 double ident_evaluate(evaluator *ev, double *grad, ident_residual *res, ident_summary *sum);
-/* The levels and the allowed and clear modes of configuration c's test at the workspace's
+/* The levels, the extra pairing costs and the clear modes of configuration c's test at the workspace's
  * evaluation into ce: 1 done, 0 no test (or visibility off), -1 with ev->err. */
 int ident_visible_modes(evaluator *ev, int c, config_eval *ce);
 /* Put free-parameter values (natural units) into the arm as one vector; 0 ok, -1 non-physical. */
@@ -141,6 +141,8 @@ int ident_algorithm_global(int i);
 typedef struct {
     double *start_f, *start_x;
     int *start_status;
+    int first;                          /* starts before it are done already (a continued
+                                           search: their ends stay, the counts add up) */
     double best_x[IDENT_MAX_FREE];
     double best_f;
     int best_start, nlopt_status, stopped;
@@ -206,6 +208,8 @@ ident_status ident_fit_residuals_now(ident_fit *f, const ident_data *d, ident_re
 /* The distinct minima among the starts of the last run, the best of them polished to the full
  * tolerance, and the optimum (f->value) the best polished one (basins.c). */
 ident_status ident_find_basins(ident_fit *f);
+/* How many of the first ns starts ended in the best one's minimum. */
+int ident_best_count(const ident_fit *f, int ns);
 /* Each minimum's RMS and likelihood ratio against the optimum, once the statistics are known. */
 void ident_basin_statistics(ident_fit *f);
 /* Standard errors, intervals, correlations, singular values, standardized residuals, flags

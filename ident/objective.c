@@ -81,8 +81,8 @@ int ident_eval_config(evaluator *ev, int c, int sensitivities, config_eval *ce)
     const fit_opts *o = ev->o;
     int tested = ident_visible_modes(ev, c, ce);
     if (tested < 0) return -1;
-    ce->cost = ident_pair_allowed(ev->d, c, ev->meas, ev->weight, ce->nmodes, ce->freq, ce->fam, tested ? ce->allowed : NULL,
-                                  o->loss, o->loss_scale, ev->unpaired, ce->mode_of);
+    ce->cost = ident_pair_extra(ev->d, c, ev->meas, ev->weight, ce->nmodes, ce->freq, ce->fam, tested ? ce->extra : NULL,
+                                o->loss, o->loss_scale, ev->unpaired, ce->mode_of);
     ce->nmissed = 0;
     if (tested) {   /* a mode the test shows clearly that no peak took: listed, and costed when asked */
         unsigned char taken[FLEX_MAX_COORDS] = { 0 };

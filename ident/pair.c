@@ -40,24 +40,24 @@ ident_status ident_loss_parse(const char *s, ident_loss *loss)
 }
 
 /* A peak may pair with a flexible, stable mode of its family (or its pinned mode) that its
- * test can show. */
+ * test can show at all (a finite extra cost). */
 static int pair_usable(const ident_peak *pk, int m, const double *freq, const flex_family *family,
-                       const unsigned char *allowed)
+                       const double *extra)
 {
     return freq[m] > 0 && (!pk->family || pk->family == (char)family[m]) && (!pk->pin || pk->pin == m + 1)
-           && (!allowed || allowed[m]);
+           && (!extra || isfinite(extra[m]));
 }
 
 double ident_pair(const ident_data *d, int c, const double *meas, const double *weight, int nmodes,
                   const double *freq, const flex_family *family, ident_loss loss, double scale,
                   double unpaired, int *mode_of)
 {
-    return ident_pair_allowed(d, c, meas, weight, nmodes, freq, family, NULL, loss, scale, unpaired, mode_of);
+    return ident_pair_extra(d, c, meas, weight, nmodes, freq, family, NULL, loss, scale, unpaired, mode_of);
 }
 
-double ident_pair_allowed(const ident_data *d, int c, const double *meas, const double *weight, int nmodes,
-                          const double *freq, const flex_family *family, const unsigned char *allowed,
-                          ident_loss loss, double scale, double unpaired, int *mode_of)
+double ident_pair_extra(const ident_data *d, int c, const double *meas, const double *weight, int nmodes,
+                        const double *freq, const flex_family *family, const double *extra,
+                        ident_loss loss, double scale, double unpaired, int *mode_of)
 {
     /* columns: the model modes, then one "unpaired" column per peak; a forbidden pair costs
      * more than leaving the peak unpaired, so the assignment never picks it */
@@ -81,15 +81,16 @@ double ident_pair_allowed(const ident_data *d, int c, const double *meas, const 
         if (m >= nmodes) { cost[i] = w2 * unpaired; continue; }
         double rel = (freq[m] - meas[pk]) / meas[pk], w = weight[pk];
         /* least squares as (w w rel) rel, the order of its first release, so results keep their bits */
-        cost[i] = !pair_usable(p, m, freq, family, allowed) ? FORBIDDEN * (1 + w2) * fmax(1, unpaired)
+        cost[i] = !pair_usable(p, m, freq, family, extra) ? FORBIDDEN * (1 + w2) * fmax(1, unpaired)
                   : loss == IDENT_LOSS_L2 ? w * w * rel * rel : w2 * ident_loss_cost(loss, scale, rel);
+        if (extra && isfinite(extra[m]) && extra[m] > 0) cost[i] += w2 * extra[m];
     }
     if (flex_assign(nr, ncol, cost, col_of) != FLEX_OK)   /* a cost not finite: pair nothing */
         for (int i = 0; i < nr; i++) col_of[i] = nmodes;
     double total = 0;
     for (int i = 0; i < nr; i++) {
         int k = row[i], m = col_of[i], pk = cf->peak[k];
-        if (m >= nmodes || !pair_usable(&d->peaks[pk].p, m, freq, family, allowed)) {
+        if (m >= nmodes || !pair_usable(&d->peaks[pk].p, m, freq, family, extra)) {
             total += weight[pk] * weight[pk] * unpaired;
         } else {
             mode_of[k] = m;

@@ -216,11 +216,12 @@ static void *worker(void *arg)
 ident_status ident_search(const flex_arm *arm, const ident_data *d, const fit_opts *o, search_result *r, char *msg)
 {
     const algo_spec *a = &algos[o->algo];
-    int nf = o->nfree, ns = ident_starts_of(o);
+    int nf = o->nfree, ns = ident_starts_of(o), s0 = r->first;
     r->best_f = INFINITY;
     r->best_start = -1;
     r->nlopt_status = 0;
-    r->stopped = r->evaluations = r->objective_calls = 0;
+    r->stopped = 0;
+    if (s0 == 0) r->evaluations = r->objective_calls = 0;
     double x0[IDENT_MAX_FREE], lb[IDENT_MAX_FREE], ub[IDENT_MAX_FREE];
     for (int j = 0; j < nf; j++) {
         double p;
@@ -233,18 +234,20 @@ ident_status ident_search(const flex_arm *arm, const ident_data *d, const fit_op
     }
     /* many starts explore to a coarse tolerance (most of a search's calls are spent on the way,
      * not on the last digits); the best minima are then polished (ident_polish) */
-    multistart ms = { .d = d, .o = o, .arm0 = arm, .x0 = x0, .lb = lb, .ub = ub, .algo = a, .starts = ns,
-                      .xtol = ns > 1 ? IDENT_EXPLORE_XTOL : o->xtol_rel, .best_so_far = INFINITY };
+    multistart ms = { .d = d, .o = o, .arm0 = arm, .x0 = x0, .lb = lb, .ub = ub, .algo = a, .starts = ns, .next = s0,
+                      .done = s0, .xtol = ns > 1 ? IDENT_EXPLORE_XTOL : o->xtol_rel, .best_so_far = INFINITY };
     ms.f = r->start_f;
     ms.x = r->start_x;
     ms.status = r->start_status;
     int *ints = calloc(3 * (size_t)ns, sizeof *ints);
     if (!ints) return ident_fail(msg, IDENT_ENOMEM, "out of memory");
     ms.evals = ints; ms.calls = ints + ns; ms.failed = ints + 2 * ns;
-    for (int s = 0; s < ns; s++) {
+    for (int s = s0; s < ns; s++) {
         ms.f[s] = INFINITY;
         ms.status[s] = NLOPT_FAILURE;
     }
+    for (int s = 0; s < s0; s++)
+        if (ms.f[s] < ms.best_so_far) ms.best_so_far = ms.f[s];
     pthread_mutex_init(&ms.lock, NULL);
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
     int nt = o->threads > 0 ? o->threads : (int)(cores > 0 ? cores : 1);
@@ -261,11 +264,12 @@ ident_status ident_search(const flex_arm *arm, const ident_data *d, const fit_op
     pthread_mutex_destroy(&ms.lock);
 
     int best = -1;
-    for (int s = 0; s < ns; s++) {
+    for (int s = s0; s < ns; s++) {
         r->evaluations += ms.evals[s];
         r->objective_calls += ms.calls[s];
-        if (ms.f[s] < 1e30 && (best < 0 || ms.f[s] < ms.f[best])) best = s;
     }
+    for (int s = 0; s < ns; s++)   /* the earlier starts of a continued search too */
+        if (ms.f[s] < 1e30 && (best < 0 || ms.f[s] < ms.f[best])) best = s;
     r->stopped = ms.cancelled;
     ident_status st = IDENT_OK;
     if (best < 0) {   /* say why: the model failed everywhere, or NLopt itself did */

@@ -2,8 +2,10 @@
  * peak in the response from a torque on joint j to an output c is, with equal modal damping,
  * proportional to |(c phi)(phi_j)| / lambda (times lambda for an acceleration): the mass-
  * normalized residue over the stiffness the mode stands on. Measured against the strongest
- * mode in the swept band, that level says which modes a test could have shown at all (a peak
- * may pair only with those) and which it should have shown clearly (listed when unmatched). */
+ * mode in the swept band, that level says which modes a test cannot show at all (a peak never
+ * pairs with those), which it shows poorly (pairing with them costs more, continuously, as
+ * does a mode outside the band) and which it should have shown clearly (listed when
+ * unmatched). */
 #include "ident_impl.h"
 
 #include <math.h>
@@ -12,10 +14,12 @@
 /* Below any level a double can express as a ratio of squared shapes: a mode the test cannot
  * reach at all (rigid, unstable or decoupled) */
 #define LEVEL_FLOOR_DB (-400.0)
+/* A mode this far down has no residue worth the name: its test cannot show it at all */
+#define UNREACHED_DB (-200.0)
 
 void ident_default_visibility(fit_opts *o)
 {
-    o->visible_db = 40;
+    o->visible_db = 60;   /* a swept-sine analyser's usual dynamic range */
     o->clear_db = 20;
     o->missed_cost = 0;
 }
@@ -64,6 +68,18 @@ ident_status ident_test_levels(const flex_ws *ws, const ident_test *t, double fa
     return IDENT_OK;
 }
 
+/* How far f lies outside what the test shows, in ln f: below or above the band, or into an
+ * excluded range (to its nearer edge); 0 inside. */
+static double ln_outside(const ident_test *t, double f)
+{
+    double r = 0;
+    if (f < t->band[0]) r = log(t->band[0] / f);
+    else if (t->band[1] > 0 && f > t->band[1]) r = log(f / t->band[1]);
+    for (int i = 0; i < t->nexclude; i++)
+        if (f > t->exclude[i][0] && f < t->exclude[i][1]) r = fmax(r, fmin(log(f / t->exclude[i][0]), log(t->exclude[i][1] / f)));
+    return r;
+}
+
 int ident_visible_modes(evaluator *ev, int c, config_eval *ce)
 {
     const ident_test *t = ev->d->configs[c].test;
@@ -76,9 +92,12 @@ int ident_visible_modes(evaluator *ev, int c, config_eval *ce)
         snprintf(ev->err, sizeof ev->err, "config %s: %.*s", ev->d->configs[c].id, IDENT_ERRLEN - IDENT_IDLEN - 16, msg);
         return -1;
     }
+    const double *f = flex_freqs(ev->ws);
     for (int m = 0; m < ce->nmodes; m++) {
-        ce->allowed[m] = band[m] && ce->level[m] >= -o->visible_db;
         ce->clear[m] = band[m] && ce->level[m] >= -o->clear_db;
+        if (!(f[m] > 0) || ce->level[m] <= UNREACHED_DB) { ce->extra[m] = INFINITY; continue; }
+        double d = -o->visible_db - ce->level[m], r = ln_outside(t, f[m] * factor);
+        ce->extra[m] = (d > 0 ? d * d / (20.0 * 20.0) : 0) + r * r / (0.05 * 0.05);
     }
     return 1;
 }

@@ -154,11 +154,11 @@ ident_status ident_loss_parse(const char *s, ident_loss *loss);
 double ident_pair(const ident_data *d, int c, const double *meas, const double *weight, int nmodes,
                   const double *freq, const flex_family *family, ident_loss loss, double scale,
                   double unpaired, int *mode_of);
-/* The same with allowed[nmodes] (NULL: every mode): a peak pairs only with a mode whose entry
- * is nonzero (the modes its test can show). */
-double ident_pair_allowed(const ident_data *d, int c, const double *meas, const double *weight, int nmodes,
-                          const double *freq, const flex_family *family, const unsigned char *allowed,
-                          ident_loss loss, double scale, double unpaired, int *mode_of);
+/* The same with extra[nmodes] (NULL: none): pairing with mode m costs weight^2 extra[m] more,
+ * and not at all when extra[m] is infinite (a mode the peak's test cannot show). */
+double ident_pair_extra(const ident_data *d, int c, const double *meas, const double *weight, int nmodes,
+                        const double *freq, const flex_family *family, const double *extra,
+                        ident_loss loss, double scale, double unpaired, int *mode_of);
 
 /* ---------------------------------------------------------------- residuals */
 
@@ -224,9 +224,10 @@ ident_status ident_fit_set_bounds(ident_fit *f, const char *name, double lower, 
 
 /* Search settings (defaults in brackets). The default number of starts is sized to find the
  * global optimum of problems like the committed fits: 8 per free parameter, at least 32, at
- * most 256 (IDENT_STARTS_AUTO); 1 is a single local search from the initial values. No start
- * lies on a bound: an initial value there is moved 1% of the range inside. */
-enum { IDENT_STARTS_AUTO = 0 };
+ * most 256 (IDENT_STARTS_AUTO), doubled while fewer than 3 of them reach the best minimum, up
+ * to IDENT_STARTS_AUTO_MAX; 1 is a single local search from the initial values. No start lies
+ * on a bound: an initial value there is moved 1% of the range inside. */
+enum { IDENT_STARTS_AUTO = 0, IDENT_STARTS_AUTO_MAX = 256 };
 ident_status ident_fit_set_algorithm(ident_fit *f, const char *name);   /* [bobyqa] */
 ident_status ident_fit_set_starts(ident_fit *f, int starts);            /* [IDENT_STARTS_AUTO] */
 ident_status ident_fit_set_seed(ident_fit *f, unsigned long seed);      /* [1] */
@@ -236,13 +237,17 @@ ident_status ident_fit_set_loss(ident_fit *f, ident_loss loss, double scale);   
 /* Cost of an unpaired peak, in squared weighted relative residual [NAN: that of a 100%
  * residual under the loss]. */
 ident_status ident_fit_set_unpaired_cost(ident_fit *f, double cost);
-/* Pairing that knows each test (configurations with an ident_test): a peak pairs only with a
- * flexible mode inside the test's band and outside its excluded ranges whose level in the
- * test's response (ident_test_levels) is at least -visible_db dB [40]; a mode at -clear_db dB
- * [20] or above that no peak took is missed (ident_fit_missed) and costs missed_cost [0] times
- * the test's mean squared peak weight, as an unpaired peak of that weight would. visible_db < 0
- * turns it off (pairing by family only). IDENT_EVALUE for clear_db > visible_db or a negative
- * cost. */
+/* Pairing that knows each test (configurations with an ident_test): a peak never pairs with a
+ * mode its test's input and output do not reach at all (a zero modal residue, level -400 dB
+ * in ident_test_levels), and pairing with a mode the test shows poorly costs more, continuously,
+ * so that the objective has no jumps where a mode crosses a threshold: (d / 20)^2 for a mode d
+ * dB below -visible_db [60] dB, (r / 0.05)^2 for a mode r (in ln f) outside the swept band or
+ * inside an excluded range, in squared relative residual (20 dB below, or 5% outside, cost as
+ * much as leaving the peak unpaired). A flexible mode inside the band and outside the excluded
+ * ranges at -clear_db dB [20] or above that no peak took is missed (ident_fit_missed) and costs
+ * missed_cost [0] times the test's mean squared peak weight, as an unpaired peak of that
+ * weight would. visible_db < 0 turns it off (pairing by family only). IDENT_EVALUE for clear_db
+ * > visible_db or a negative cost. */
 ident_status ident_fit_set_visibility(ident_fit *f, double visible_db, double clear_db, double missed_cost);
 /* Called after each finished start (under a lock, from any worker thread). */
 ident_status ident_fit_set_progress(ident_fit *f, void (*progress)(void *ctx, int done, int total, double best),
