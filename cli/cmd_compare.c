@@ -2,6 +2,7 @@
  * each fitted with the default multi-start and cross-validated honestly (every fold refitted
  * from fresh starts, held-out peaks that no mode takes counted), with AICc and BIC, and a line
  * that says which the data prefer and by how much. */
+#include "campaign.h"
 #include "cli.h"
 #include "commands.h"
 #include "fit_report.h"
@@ -14,13 +15,15 @@
 #include <string.h>
 
 static const char compare_usage[] =
-    "usage: flexid compare DATA.csv --model NAME:FREE[:ARM] [--model ...]... [--arm FILE]\n"
+    "usage: flexid compare DATA.csv | --campaign MANIFEST.csv  --model NAME:FREE[:ARM] [--model ...]...\n"
+    "                      [--arm FILE] [--prominence DB]\n"
     "                      [--set NAME=VALUE]... [--params-in FILE] [--bound NAME=LOWER:UPPER]...\n"
     "                      [--starts N] [--seed S]\n"
     "                      [--threads N] [--loss L] [--loss-scale S] [--unpaired-cost C]\n"
     "                      [--unit U] [--format table|csv] [--report FILE.html]\n"
     "\n"
-    "Fits each model structure to the same measured peaks and compares them: NAME labels it,\n"
+    "Fits each model structure to the same measured peaks (or those of a campaign's sweeps, as\n"
+    "`flexid fit --campaign` finds them) and compares them: NAME labels it,\n"
     "FREE lists its free parameters (comma-separated), ARM an arm file for a structure that\n"
     "needs other parameters (default --arm or the reference arm; --set applies to every arm that\n"
     "has the parameter). Each is fitted with the default multi-start and cross-validated leaving\n"
@@ -32,7 +35,8 @@ static const char compare_usage[] =
     "--report FILE.html writes the comparison as a self-contained HTML report (the table, a\n"
     "picture of each model's RMS and cross-validated RMS, each fit's verdict and parameters).\n";
 
-enum { OPT_MODEL = 2800, OPT_BOUND, OPT_STARTS, OPT_SEED, OPT_THREADS, OPT_LOSS, OPT_LOSS_SCALE, OPT_UNPAIRED, OPT_REPORT };
+enum { OPT_MODEL = 2800, OPT_BOUND, OPT_STARTS, OPT_SEED, OPT_THREADS, OPT_LOSS, OPT_LOSS_SCALE, OPT_UNPAIRED, OPT_REPORT,
+       OPT_CAMPAIGN, OPT_PROMINENCE };
 enum { MAX_MODELS = 16 };
 
 typedef struct {
@@ -42,8 +46,9 @@ typedef struct {
     int nbounds, threads;
     long starts, seed;
     ident_loss loss;
-    double loss_scale, unpaired;
-    const char *report;
+    double loss_scale, unpaired, prominence;
+    const char *report, *campaign;
+    cli_outs *outs;                /* a campaign's sweeps are inputs too */
 } compare_args;
 
 static int compare_option(void *ctx, int id, const char *arg)
@@ -74,6 +79,11 @@ static int compare_option(void *ctx, int id, const char *arg)
         return 0;
     case OPT_UNPAIRED:
         if (fio_parse_double(arg, &a->unpaired) || !(a->unpaired >= 0)) return cli_error("--unpaired-cost %s: a number >= 0", arg);
+        return 0;
+    case OPT_CAMPAIGN: a->campaign = arg; return 0;
+    case OPT_PROMINENCE:
+        if (fio_parse_double(arg, &a->prominence) || !(a->prominence > 0) || a->prominence > 400)
+            return cli_error("--prominence %s: a number of dB, above 0, at most 400", arg);
         return 0;
     case OPT_REPORT: {
         size_t n = strlen(arg);
@@ -120,8 +130,18 @@ static int run_model(model_row *row, const char *data_path, const cli_model_opts
     char err[FIO_ERRLEN];
     ident_data *d = NULL;
     ident_fit *f = NULL;
+    campaign camp;
+    memset(&camp, 0, sizeof camp);
     int rc = EXIT_USAGE;
-    if (fio_read_peaks(data_path, flex_arm_njoints(arm), m.unit, &d, err)) { cli_error("%s", err); goto done; }
+    if (a->campaign) {   /* read again for every model: each arm checks the outputs */
+        if ((rc = campaign_load(&camp, a->campaign, arm, a->prominence, a->outs))) goto done;
+        rc = EXIT_USAGE;
+        d = camp.data;
+        camp.data = NULL;
+    } else if (fio_read_peaks(data_path, flex_arm_njoints(arm), m.unit, &d, err)) {
+        cli_error("%s", err);
+        goto done;
+    }
     if (!(f = ident_fit_new(arm, d))) { cli_error("out of memory"); goto done; }
     char list[256];
     snprintf(list, sizeof list, "%s", row->free_list);
@@ -180,6 +200,7 @@ static int run_model(model_row *row, const char *data_path, const cli_model_opts
     }
     rc = EXIT_OK;
 done:
+    campaign_free(&camp);
     ident_fit_free(f);
     if (keep && !*keep && rc == EXIT_OK) *keep = d;
     else ident_data_free(d);
@@ -224,15 +245,19 @@ int cmd_compare(int argc, char **argv)
         { "starts", required_argument, NULL, OPT_STARTS }, { "seed", required_argument, NULL, OPT_SEED },
         { "threads", required_argument, NULL, OPT_THREADS }, { "loss", required_argument, NULL, OPT_LOSS },
         { "loss-scale", required_argument, NULL, OPT_LOSS_SCALE }, { "unpaired-cost", required_argument, NULL, OPT_UNPAIRED },
-        { "report", required_argument, NULL, OPT_REPORT },
+        { "report", required_argument, NULL, OPT_REPORT }, { "campaign", required_argument, NULL, OPT_CAMPAIGN },
+        { "prominence", required_argument, NULL, OPT_PROMINENCE },
         { NULL, 0, NULL, 0 }
     };
     static const cli_command cmd = { "compare", compare_usage, CO_ARM | CO_SET | CO_UNIT | CO_FORMAT, options,
-                                     compare_option, 1, 1 };
+                                     compare_option, 0, 1 };
     cli_model_opts m;
-    compare_args a = { .seed = -1, .loss = IDENT_LOSS_L2, .loss_scale = 0.05, .unpaired = NAN };
+    compare_args a = { .seed = -1, .loss = IDENT_LOSS_L2, .loss_scale = 0.05, .unpaired = NAN, .prominence = 6 };
     int first, pr = cli_parse(argc, argv, &cmd, &m, &a, &first);
     if (pr >= 0) return pr;
+    if (a.campaign && first < argc) return cli_error("compare: --campaign reads its sweeps; no DATA.csv as well");
+    if (!a.campaign && first == argc) return cli_error("compare: give DATA.csv or --campaign MANIFEST.csv (see flexid compare --help)");
+    const char *data_path = a.campaign ? a.campaign : argv[first];
     if (a.nmodels == 0) return cli_error("compare: give at least one --model NAME:FREE[:ARM]");
     model_row rows[MAX_MODELS];
     memset(rows, 0, sizeof rows);
@@ -252,13 +277,14 @@ int cmd_compare(int argc, char **argv)
     cli_outs *outs = cli_outs_new();   /* the report, checked before the work and written at the end */
     if (!outs) return cli_error("out of memory");
     cli_outs_model_inputs(outs, &m);
-    cli_outs_input(outs, "the data file", argv[first]);
+    cli_outs_input(outs, a.campaign ? "the campaign manifest" : "the data file", data_path);
+    a.outs = outs;
     for (int i = 0; i < a.nmodels; i++) cli_outs_input(outs, "--model's arm", rows[i].arm[0] ? rows[i].arm : NULL);
     cli_outs_stdout(outs, "the table");
     cli_out *report = cli_outs_add(outs, "--report", a.report, CLI_OUT_STREAM);
     if (cli_outs_open(outs)) { cli_outs_free(outs); return EXIT_USAGE; }
     for (int i = 0; i < a.nmodels; i++) {
-        int rc = run_model(&rows[i], argv[first], &m, &a, a.report ? &data : NULL);
+        int rc = run_model(&rows[i], data_path, &m, &a, a.report ? &data : NULL);
         if (rc) { ident_data_free(data); cli_outs_free(outs); return rc; }
     }
     if (m.csv) puts("model,nparams,rms,cv_rms,cv_unpaired,aicc,bic,verdict");
@@ -318,7 +344,7 @@ int cmd_compare(int argc, char **argv)
                 rm[i].rel_se[j] = r->rel_se[j];
             }
         }
-        report_compare_input ri = { .data_path = argv[first], .data = data, .nmodels = a.nmodels, .models = rm,
+        report_compare_input ri = { .data_path = data_path, .data = data, .nmodels = a.nmodels, .models = rm,
                                     .conclusion = conclusion, .starts = a.starts, .seed = a.seed };
         char err[FIO_ERRLEN];
         if (report_compare(report, &ri, err, sizeof err)) rc = cli_error("--report %s", err);

@@ -39,6 +39,8 @@ ident_status ident_fit_cv(ident_fit *f)
         ident_residual res[IDENT_MAX_PEAKS_PER_CONFIG];
         ident_summary sum;
         if (ff) ident_fit_set_progress(ff, NULL, NULL);
+        /* fresh starts, as many as the full fit settled on (its default grows while few agree) */
+        if (ff && f->o.starts == IDENT_STARTS_AUTO && f->nstarts > 0) ident_fit_set_starts(ff, f->nstarts);
         fold->failed = !ff || ident_fit_run(ff) != IDENT_OK || ident_fit_residuals_now(ff, only, res, &sum) != IDENT_OK;
         if (!fold->failed) {
             memcpy(fold->value, ff->value, (size_t)nf * sizeof *fold->value);
