@@ -65,6 +65,8 @@ SAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sa
 # Fuzzing: libFuzzer targets built with clang, ASan and UBSan into build-fuzz; `make fuzz` runs
 # each for FUZZ_TIME seconds from the seed corpus in tests/fuzz/corpus/NAME.
 FUZZ_TIME   ?= 12
+# `make peak-study`: simulated sweeps per row of its table
+PEAK_STUDY_REPS ?= 200
 FUZZ_CFLAGS := -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=undefined -fsanitize=fuzzer-no-link
 
 # ---------------------------------------------------------------- sources
@@ -79,12 +81,12 @@ CLI_OBJ     := $(CLI_SRC:%.c=$(BUILD)/%.o)
 SONAME      := libflexid.so.$(SOVERSION)
 FUZZ_TARGETS := arm peaks sweep spec cli
 UNIT_TESTS  := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce \
-               $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads
+               $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads $(BUILD)/test_peaks
 CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli
 TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
 
 .PHONY: all test bench deps deps-ci clean sanitize memcheck limits fuzz fuzzers help install uninstall \
-        layers check-plplot
+        layers check-plplot peak-study
 .SECONDARY:
 all: $(BUILD)/flexid $(BUILD)/$(SONAME)
 
@@ -100,6 +102,7 @@ help:
 	@echo "make sanitize    build with ASan+UBSan into build-san and run the tests"
 	@echo "make memcheck    the command-line tests under valgrind memcheck"
 	@echo "make limits      a 1,000,000-row configurations file, a 10,000-peak fit"
+	@echo "make peak-study  bias and spread of the peak estimator on simulated sweeps (minutes)"
 	@echo "make fuzz        each libFuzzer target for FUZZ_TIME seconds (default 12)"
 	@echo "make clean       remove build outputs"
 	@echo "settings: LAPACK=static|pkg-config (default static: reference LAPACK linked in), CC, OPT, PREFIX"
@@ -110,7 +113,7 @@ $(BUILD)/model/%.o: model/%.c
 	$(CC) $(MODEL_INC) $(LAPACKE_CFLAGS) $(DEPFLAGS) $(WARN) -fPIC $(CFLAGS) -c $< -o $@
 $(BUILD)/ident/%.o: ident/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(IDENT_INC) $(NLOPT_CFLAGS) $(GSL_CFLAGS) $(DEPFLAGS) $(WARN) -fPIC $(CFLAGS) -c $< -o $@
+	$(CC) $(IDENT_INC) $(LAPACKE_CFLAGS) $(NLOPT_CFLAGS) $(GSL_CFLAGS) $(DEPFLAGS) $(WARN) -fPIC $(CFLAGS) -c $< -o $@
 $(BUILD)/formats/%.o: formats/%.c
 	@mkdir -p $(dir $@)
 	$(CC) $(FORMATS_INC) $(DEPFLAGS) $(WARN) -fPIC $(CFLAGS) -c $< -o $@
@@ -160,7 +163,7 @@ $(BUILD)/flexid: $(BUILD)/cli/main.o $(CLI_OBJ) $(BUILD)/libflexid.a
 # unit tests per module; they link the static library (and look into the module's folder)
 UNIT_LINK = $(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) $(LIB_DEPS)
 $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce $(BUILD)/test_ident \
-$(BUILD)/test_threads: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
+$(BUILD)/test_threads $(BUILD)/test_peaks: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
 $(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
@@ -215,6 +218,11 @@ memcheck: $(BUILD)/flexid $(CLI_TESTS)
 
 limits: $(BUILD)/flexid
 	sh tests/limits.sh $(BUILD)/flexid
+
+$(BUILD)/peak_study: $(BUILD)/tests/peak_study.o $(BUILD)/libflexid.a
+	$(CC) $(CFLAGS) -o $@ $^ $(LIB_DEPS)
+peak-study: $(BUILD)/peak_study
+	$(BUILD)/peak_study $(PEAK_STUDY_REPS)
 
 fuzz:
 	$(MAKE) BUILD=build-fuzz CC=clang CFLAGS="$(FUZZ_CFLAGS)" fuzzers

@@ -444,18 +444,74 @@ typedef struct {
 ident_sweep *ident_sweep_new(int n, int with_phase);
 void ident_sweep_free(ident_sweep *s);
 
+/* How a peak's frequency was estimated. */
+typedef enum {
+    IDENT_PEAK_PARABOLA = 0,   /* magnitude only: parabola in (ln f, dB), half-power damping */
+    IDENT_PEAK_MODAL = 1,      /* local fit of one complex mode plus a residual */
+    IDENT_PEAK_MODAL2 = 2      /* one of two close modes resolved by a two-mode local fit */
+} ident_peak_method;
+
+/* Flags of a found peak (ident_found_peak.flags, or-ed). */
+enum {
+    IDENT_PEAK_TWO_MODE = 1u,      /* resolved by a two-mode fit with a neighbour */
+    IDENT_PEAK_REJECTED = 2u,      /* quality below the minimum (only with keep_rejected) */
+    IDENT_PEAK_UNDERSAMPLED = 4u,  /* too few points across the peak for a modal fit: parabola */
+    IDENT_PEAK_NO_FIT = 8u,        /* a modal fit was tried and found no resonance there */
+    IDENT_PEAK_MERGED = 16u        /* two modes fit better but lie too close to resolve: sigma
+                                    * spans both */
+};
+
 typedef struct {
-    double freq;         /* refined beyond the grid: a parabola in (ln f, dB) through the top */
+    double freq;         /* the estimate: the modal fit's natural frequency where the sweep has a
+                          * phase, else the top of a parabola in (ln f, dB); in the sweep's unit */
     double mag;          /* linear magnitude at the refined top */
     double prominence;   /* dB above the higher of the two saddles to higher ground */
     double zeta;         /* half-power damping estimate (f2 - f1) / (2 f), NAN if not bracketed */
     int index;           /* grid point of the maximum */
+    /* since the modal estimator (ident_find_peaks: the magnitude-only method's sigma and quality,
+     * zeta_fit NAN, method PARABOLA, flags 0) */
+    double sigma;        /* standard uncertainty of freq, in the sweep's unit; NAN if unknown */
+    double quality;      /* in [0, 1]: how much this looks like a resonance (docs/peaks.md) */
+    double zeta_fit;     /* damping ratio of the modal fit; NAN for the magnitude-only method */
+    ident_peak_method method;
+    unsigned flags;      /* IDENT_PEAK_* */
 } ident_found_peak;
 
 /* Peaks with prominence >= min_prominence_db, ascending in frequency, into out[max]; their
- * number into *count. Noise makes local maxima of small prominence, which the threshold ignores. */
+ * number into *count. Noise makes local maxima of small prominence, which the threshold ignores.
+ * The magnitude-only method of ident_estimate_peaks without sigma and quality, for any sweep. */
 ident_status ident_find_peaks(const ident_sweep *s, double min_prominence_db, ident_found_peak *out,
                               int max, int *count);
+
+/* A frequency range [lo, hi], in the sweep's unit. */
+typedef struct {
+    double lo, hi;
+} ident_band;
+
+/* Settings of the peak estimator; start from ident_peak_opts_default() and edit. */
+typedef struct {
+    double min_prominence_db;  /* candidates stand this far above their saddles [6 dB] */
+    double band_lo, band_hi;   /* only points with band_lo <= f <= band_hi [0, INFINITY] */
+    const ident_band *exclude; /* nexclude ranges whose points are ignored (not owned) [NULL] */
+    int nexclude;
+    double min_quality;        /* candidates of lower quality are dropped [0.5] */
+    int keep_rejected;         /* 1: return them too, flagged IDENT_PEAK_REJECTED [0] */
+    int use_phase;             /* 1: modal fits where the sweep has a phase [1]; 0: magnitude only */
+    int two_mode;              /* 1: try a two-mode fit on every candidate [1] */
+} ident_peak_opts;
+
+ident_peak_opts ident_peak_opts_default(void);
+
+/* The resonance peaks of a sweep, ascending in frequency, with sigma and quality, into out[max]
+ * (at most max; *count says how many). Excluded ranges and the band cut the sweep into pieces
+ * that are searched separately (a peak never reaches across an excluded range). Candidates are
+ * the local maxima of prominence >= min_prominence_db; where the sweep has a phase each is
+ * estimated by a local modal fit (one mode, and two modes where two explain the band
+ * significantly better), else by the magnitude-only method. Never prints; no allocation that
+ * grows with the number of candidates beyond O(n) work arrays. IDENT_EVALUE for bad settings or a
+ * sweep that breaks its rules (frequencies positive and increasing, finite values). */
+ident_status ident_estimate_peaks(const ident_sweep *s, const ident_peak_opts *o, ident_found_peak *out, int max,
+                                  int *count);
 
 /* ---------------------------------------------------------------- synthetic data */
 

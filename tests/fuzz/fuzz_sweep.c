@@ -1,4 +1,5 @@
-/* fuzz_sweep.c: the swept-sine CSV reader and the peak finder on what it accepts. */
+/* fuzz_sweep.c: the swept-sine CSV reader and the peak finders (magnitude only, and the modal
+ * estimator where the file has a phase) on what it accepts. */
 #include "fio.h"
 #include "fuzz_util.h"
 
@@ -13,6 +14,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         ident_find_peaks(s, 3, found, 64, &n);
         for (int i = 0; i < n; i++)
             if (!isfinite(found[i].freq) || !(found[i].freq > 0)) abort();   /* a finding */
+        ident_peak_opts o = ident_peak_opts_default();
+        o.keep_rejected = 1;
+        if (ident_estimate_peaks(s, &o, found, 64, &n) != IDENT_OK) abort();
+        for (int i = 0; i < n; i++)
+            if (!isfinite(found[i].freq) || !(found[i].freq > 0) || !(found[i].quality >= 0 && found[i].quality <= 1) ||
+                (found[i].sigma < 0))
+                abort();
         ident_sweep_free(s);
     }
     return 0;
