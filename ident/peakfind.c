@@ -208,6 +208,7 @@ typedef struct {
     double complex *y;
     ident_found_peak *out;
     int max, count;
+    int rejected;        /* candidates below the minimum quality */
 } estimator;
 
 static double complex response(const ident_sweep *s, int k)
@@ -294,6 +295,7 @@ static int finish(estimator *e, ident_found_peak *p)
 {
     if (!(p->quality >= e->o->min_quality)) {
         p->flags |= IDENT_PEAK_REJECTED;
+        e->rejected++;
         if (!e->o->keep_rejected) return 1;
     }
     return add_peak(e, p);
@@ -502,12 +504,13 @@ static int excluded(const ident_peak_opts *o, double f)
     return 0;
 }
 
-ident_status ident_estimate_peaks(const ident_sweep *s, const ident_peak_opts *o, ident_found_peak *out, int max,
-                                  int *count)
+ident_status ident_estimate_peaks_counted(const ident_sweep *s, const ident_peak_opts *o, ident_found_peak *out,
+                                          int max, int *count, int *rejected)
 {
     if (!s || !o || !count || (max > 0 && !out) || max < 0 || s->n < 0 || (s->n > 0 && (!s->freq || !s->mag)))
         return IDENT_EINVAL;
     *count = 0;
+    if (rejected) *rejected = 0;
     if (!(o->min_prominence_db > 0) || !isfinite(o->min_prominence_db) || !(o->band_lo <= o->band_hi) ||
         !(o->min_quality >= 0 && o->min_quality <= 1) || o->nexclude < 0 || (o->nexclude > 0 && !o->exclude))
         return IDENT_EVALUE;
@@ -590,6 +593,7 @@ ident_status ident_estimate_peaks(const ident_sweep *s, const ident_peak_opts *o
         if (!more) break;
     }
     *count = e.count;
+    if (rejected) *rejected = e.rejected;
     st = IDENT_OK;
 done:
     free(saddle_l);
@@ -600,6 +604,12 @@ done:
     free(e.u);
     free(e.y);
     return st;
+}
+
+ident_status ident_estimate_peaks(const ident_sweep *s, const ident_peak_opts *o, ident_found_peak *out, int max,
+                                  int *count)
+{
+    return ident_estimate_peaks_counted(s, o, out, max, count, NULL);
 }
 
 ident_status ident_find_peaks(const ident_sweep *s, double min_prominence_db, ident_found_peak *out, int max,

@@ -10,7 +10,11 @@
  *  - bode_several_outputs: an output column, rows equal to single-output runs; decoupled outputs
  *    (another family) are refused with exit 2, not printed as -inf dB.
  *  - sweep_peaks_fit: simulate --sweep | peaks finds exactly the tangential natural frequencies of
- *    `freq` (1%), half-power zeta near the true one, and its output feeds `fit -`.
+ *    `freq` (1%, and within 4 of its sigmas), zeta near the true one, the columns of the
+ *    interface (unit, empty test/input/output, quality), and its output feeds `fit -`, in the
+ *    model's unit and in Hz.
+ *  - peaks_quality: the shoulder between two antiresonances of a closed-form sweep is not
+ *    printed (a note on stderr counts it), --min-quality 0 prints it, bad values refused.
  *  - plots: svg and png of every plot kind, non-trivial, complete, no temporary files left.
  *  - bad_input: exit 2 and a message naming the file (and line) or the option at fault, no data
  *    on stdout, no plot file left behind. */
@@ -438,23 +442,34 @@ static void test_sweep_peaks_fit(void **state)
             write_text(peaks, r.out);
             static struct table t;
             table_parse(&t, r.out);
-            static const char *const COLS[] = {"config", "theta1_deg", "theta2_deg",
-                                               "theta3_deg", "family", "freq", "sigma", "lock",
-                                               "zeta"};
-            for (int c = 0; c < 9; c++)
+            /* the columns changed with the modal estimator (issue 9): sigma filled, unit, the
+             * campaign's test/input/output (empty for one file), quality at the end */
+            static const char *const COLS[] = {
+                "config", "theta1_deg", "theta2_deg", "theta3_deg", "family", "freq", "sigma", "lock", "unit",
+                "test", "input", "output", "zeta", "prominence_db", "quality"};
+            enum { NCOLS = sizeof COLS / sizeof COLS[0] };
+            EXPECT(t.nh == NCOLS, "%d columns, expected %d", t.nh, (int)NCOLS);
+            for (int c = 0; c < NCOLS; c++)
                 EXPECT(c < t.nh && strcmp(t.header[c], COLS[c]) == 0, "column %d: %s, expected %s",
                        c + 1, c < t.nh ? t.header[c] : "(none)", COLS[c]);
             EXPECT(t.nrows == nt, "%d peaks, expected the %d flexible t modes of freq:\n%s",
                    t.nrows, nt, r.out);
-            double f[16], z[16];
-            if (t.nrows <= 16 && table_numbers(&t, "freq", f) && table_numbers(&t, "zeta", z)) {
+            double f[16], z[16], sg[16], q[16];
+            if (t.nrows <= 16 && table_numbers(&t, "freq", f) && table_numbers(&t, "zeta", z) &&
+                table_numbers(&t, "sigma", sg) && table_numbers(&t, "quality", q)) {
                 /* each peak within 1% of a distinct model mode: both lists ascending */
                 for (int i = 0; i < t.nrows && i < nt; i++) {
                     EXPECT(i == 0 || f[i] > f[i - 1], "peaks not in ascending frequency");
                     EXPECT(near(f[i], ft[i], 0.01, 0), "peak %d at %.6g, model mode %.6g (1%%)",
                            i + 1, f[i], ft[i]);
+                    /* the modal fit estimates the natural frequency itself, without the
+                     * magnitude top's bias: the model's, within the stated uncertainty */
+                    EXPECT(sg[i] > 0 && fabs(f[i] - ft[i]) <= 4 * sg[i],
+                           "peak %d at %.8g, model mode %.8g: %.2g sigma (sigma %.3g)", i + 1, f[i],
+                           ft[i], sg[i] > 0 ? fabs(f[i] - ft[i]) / sg[i] : INFINITY, sg[i]);
                     EXPECT(near(z[i], 0.02, 0.3, 0),
-                           "peak %d: half-power zeta %.4g, true 0.02 (30%%)", i + 1, z[i]);
+                           "peak %d: zeta %.4g, true 0.02 (30%%)", i + 1, z[i]);
+                    EXPECT(q[i] >= 0.5 && q[i] <= 1, "peak %d: quality %g", i + 1, q[i]);
                 }
                 for (int i = 0; i < t.nrows; i++) {
                     EXPECT(t.ncells[i] >= 8 && strcmp(t.cells[i][0], "c1") == 0 &&
@@ -468,17 +483,132 @@ static void test_sweep_peaks_fit(void **state)
                     EXPECT(t.ncells[i] >= 8 && strcmp(t.cells[i][7], "2 3") == 0,
                            "row %d: lock \"%s\", expected \"2 3\"", i + 2,
                            t.ncells[i] >= 8 ? t.cells[i][7] : "");
+                    EXPECT(t.ncells[i] == NCOLS && strcmp(t.cells[i][8], "norm") == 0 &&
+                               !t.cells[i][9][0] && !t.cells[i][10][0] && !t.cells[i][11][0],
+                           "row %d: unit norm and empty test, input, output: %s", i + 2,
+                           t.lines[i + 1]);
                 }
             }
             table_free(&t);
             run_free(&r);
-            /* the peaks feed the fit directly, through stdin */
+            /* the peaks feed the fit directly, through stdin (the extra columns ignored) */
             RUN_STDIN(&r, peaks, "fit", "-", "--free", "k,kt");
             CHECK_EXIT(&r, 0);
             run_free(&r);
             unlink(peaks);
             unlink(sweep);
         }
+    /* a sweep in Hz: the unit column carries it to the fit, which then needs no --unit */
+    char sweep[128], peaks[128];
+    tmp_path(sweep, sizeof sweep, "sweep-hz.csv");
+    tmp_path(peaks, sizeof peaks, "peaks-hz.csv");
+    struct run r;
+    RUN(&r, "simulate", "--sweep", "--at", "0,60,60", "--lock", "2,3", "--input", "tau1", "--output",
+        "elbow.at", "--zeta", "0.02", "--noise", "0.01", "--seed", "3", "--unit", "Hz", "--out", sweep);
+    CHECK_EXIT(&r, 0);
+    run_free(&r);
+    RUN(&r, "peaks", sweep, "--config", "c1", "--at", "0,60,60", "--lock", "2,3", "--family", "t",
+        "--unit", "Hz");
+    if (CHECK_EXIT(&r, 0)) {
+        write_text(peaks, r.out);
+        static struct table t;
+        table_parse(&t, r.out);
+        double f[16];
+        EXPECT(t.nrows == nt && table_numbers(&t, "freq", f), "%d peaks in Hz:\n%s", t.nrows, r.out);
+        for (int i = 0; i < t.nrows && i < nt && i < 16; i++) {
+            EXPECT(t.ncells[i] > 8 && strcmp(t.cells[i][8], "Hz") == 0, "row %d: unit \"%s\"",
+                   i + 2, t.ncells[i] > 8 ? t.cells[i][8] : "");
+            EXPECT(near(f[i], ft[i] * REF_OMEGA / (2 * PI), 0.01, 0), "peak %d at %.6g Hz, model %.6g",
+                   i + 1, f[i], ft[i] * REF_OMEGA / (2 * PI));
+        }
+        table_free(&t);
+        run_free(&r);
+        /* read as the model's unit, the Hz values would sit 21% off (omega / 2 pi) */
+        RUN_STDIN(&r, peaks, "fit", "-", "--free", "k,kt");
+        const char *before = strstr(r.out, "before: RMS relative residual ");
+        double rms = NAN;
+        if (CHECK_EXIT(&r, 0) && before)
+            rms = atof(before + strlen("before: RMS relative residual "));
+        EXPECT(rms < 1, "the fit does not take the peaks' Hz (before: RMS %g%%):\n%.600s", rms, r.out);
+    }
+    run_free(&r);
+    unlink(peaks);
+    unlink(sweep);
+    end_test();
+}
+
+/* A closed-form sweep: modes at 10 and 30 (zeta 0.015) and a residual that make a hump between
+ * two antiresonances near 22.4, of half-power damping 0.13 and 10 dB of prominence; with its
+ * phase or without. */
+static void write_shoulder(const char *path, int with_phase)
+{
+    static char text[160000];
+    size_t n = (size_t)snprintf(text, sizeof text, "freq,magnitude%s\n", with_phase ? ",phase_deg" : "");
+    for (int k = 0; k <= 1500 && n < sizeof text; k++) {
+        double f = 5 * pow(8, k / 1500.0), z = 0.015;
+        double d1r = 100 - f * f, d1i = 2 * z * 10 * f, d2r = 900 - f * f, d2i = 2 * z * 30 * f;
+        double re = d1r / (d1r * d1r + d1i * d1i) - d2r / (d2r * d2r + d2i * d2i) + 0.007;
+        double im = -d1i / (d1r * d1r + d1i * d1i) + d2i / (d2r * d2r + d2i * d2i);
+        if (with_phase)
+            n += (size_t)snprintf(text + n, sizeof text - n, "%.10g,%.10g,%.8g\n", f, hypot(re, im),
+                                  atan2(im, re) * 180 / PI);
+        else
+            n += (size_t)snprintf(text + n, sizeof text - n, "%.10g,%.10g\n", f, hypot(re, im));
+    }
+    write_text(path, text);
+}
+
+static void test_peaks_quality(void **state)
+{
+    (void)state;
+    /* with the phase the modal fit rejects the shoulder; magnitude only, its width against the
+     * sweep's other peaks does; --min-quality 0 shows the magnitude-only candidate (the modal
+     * one's fit only finds the mode at 30 again, which it merges with) */
+    char path[160], mag[160];
+    tmp_path(path, sizeof path, "shoulder.csv");
+    tmp_path(mag, sizeof mag, "shoulder-magnitude.csv");
+    write_shoulder(path, 1);
+    write_shoulder(mag, 0);
+    struct run r;
+    static const char *const MINQ[] = {NULL, NULL, "0"};
+    for (int i = 0; i < 3; i++) {
+        if (MINQ[i])
+            RUN(&r, "peaks", mag, "--min-quality", MINQ[i]);
+        else
+            RUN(&r, "peaks", i == 0 ? path : mag);
+        if (CHECK_EXIT(&r, 0)) {
+            static struct table t;
+            table_parse(&t, r.out);
+            double f[8], q[8];
+            int want = MINQ[i] ? 3 : 2;
+            double tol = i == 0 ? 1e-6 : 0.01;   /* the parabola is a grid point's neighbourhood */
+            EXPECT(t.nrows == want && table_numbers(&t, "freq", f) && table_numbers(&t, "quality", q),
+                   "%d rows, expected %d:\n%s", t.nrows, want, r.out);
+            if (t.nrows == want) {
+                EXPECT(near(f[0], 10, tol, 0) && near(f[want - 1], 30, 10 * tol, 0),
+                       "modes at %.8g and %.8g, true 10 and 30", f[0], f[want - 1]);
+                if (MINQ[i])
+                    EXPECT(q[1] < 0.5, "the shoulder at %g has quality %g", f[1], q[1]);
+            }
+            if (MINQ[i])
+                EXPECT(!strstr(r.err, "not printed"), "a note despite --min-quality 0: %s", r.err);
+            else
+                EXPECT(strstr(r.err, "1 candidate of quality below 0.5 not printed") != NULL,
+                       "stderr does not count the shoulder: \"%s\"", r.err);
+            table_free(&t);
+        }
+        run_free(&r);
+    }
+    static const char *const BAD[] = {"-0.1", "1.5", "x", "nan"};
+    for (int i = 0; i < 4; i++) {
+        RUN(&r, "peaks", path, "--min-quality", BAD[i]);
+        CHECK_EXIT(&r, 2);
+        EXPECT(strstr(r.err, "--min-quality") != NULL, "stderr does not name the option: %s", r.err);
+        EXPECT(r.out_len == 0, "output despite the error");
+        run_free(&r);
+    }
+    unlink(path);
+    unlink(mag);
     end_test();
 }
 
@@ -715,6 +845,7 @@ int main(void)
         cmocka_unit_test(test_bode_csv_grid),
         cmocka_unit_test(test_bode_several_outputs),
         cmocka_unit_test(test_sweep_peaks_fit),
+        cmocka_unit_test(test_peaks_quality),
         cmocka_unit_test(test_plots),
         cmocka_unit_test(test_bad_input),
     };

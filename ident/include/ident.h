@@ -495,7 +495,8 @@ typedef struct {
     const ident_band *exclude; /* nexclude ranges whose points are ignored (not owned) [NULL] */
     int nexclude;
     double min_quality;        /* candidates of lower quality are dropped [0.5] */
-    int keep_rejected;         /* 1: return them too, flagged IDENT_PEAK_REJECTED [0] */
+    int keep_rejected;         /* 1: return them too, flagged IDENT_PEAK_REJECTED (they take room
+                                * in the output) [0] */
     int use_phase;             /* 1: modal fits where the sweep has a phase [1]; 0: magnitude only */
     int two_mode;              /* 1: try a two-mode fit on every candidate [1] */
 } ident_peak_opts;
@@ -512,6 +513,10 @@ ident_peak_opts ident_peak_opts_default(void);
  * sweep that breaks its rules (frequencies positive and increasing, finite values). */
 ident_status ident_estimate_peaks(const ident_sweep *s, const ident_peak_opts *o, ident_found_peak *out, int max,
                                   int *count);
+/* The same, and the number of candidates of quality below min_quality into *rejected (may be
+ * NULL), whether kept or dropped. */
+ident_status ident_estimate_peaks_counted(const ident_sweep *s, const ident_peak_opts *o, ident_found_peak *out,
+                                          int max, int *count, int *rejected);
 
 /* ---------------------------------------------------------------- synthetic data */
 
