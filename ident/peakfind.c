@@ -101,6 +101,15 @@ typedef struct {
     double prominence;
 } candidate;
 
+/* A piece of the sweep between excluded ranges, inclusive; a candidate as stored (8 bytes a
+ * maximum: a sweep of 10M points may have 5M of them). */
+typedef struct {
+    int lo, hi;
+} piece;
+typedef struct {
+    int index, piece;
+} candidate_ref;
+
 /* For every point k of [lo, hi] the lowest point strictly between k and the nearest strictly
  * higher point on one side (or the piece's edge): one pass with a stack of points of
  * decreasing magnitude, each holding the lowest point between it and the next one up the
@@ -220,19 +229,19 @@ static double complex response(const ident_sweep *s, int k)
 /* Robust noise of the sweep from second differences, which a smooth response leaves near zero
  * wherever the grid resolves it: for independent noise of sd e on each point the second
  * difference has sd sqrt(6) e; the median of its absolute value is 0.6745 of that. */
-static void noise_levels(estimator *e, const candidate *segs, int nsegs, double *tmp)
+static void noise_levels(estimator *e, const piece *segs, int nsegs, double *tmp)
 {
     const ident_sweep *s = e->s;
     int m = 0;
     for (int q = 0; q < nsegs; q++)
-        for (int k = segs[q].seg_lo + 1; k < segs[q].seg_hi; k++)
+        for (int k = segs[q].lo + 1; k < segs[q].hi; k++)
             tmp[m++] = fabs(db(s->mag[k - 1]) - 2 * db(s->mag[k]) + db(s->mag[k + 1]));
     e->sd_db = m > 0 ? select_kth(tmp, m, m / 2) / (0.6745 * sqrt(6.0)) : 0;
     e->sd_rel = NAN;
     if (!s->phase) return;
     m = 0;
     for (int q = 0; q < nsegs; q++)
-        for (int k = segs[q].seg_lo + 1; k < segs[q].seg_hi; k++) {
+        for (int k = segs[q].lo + 1; k < segs[q].hi; k++) {
             double scale = s->mag[k];
             if (!(scale > 0)) continue;
             double complex d2 = response(s, k - 1) - 2 * response(s, k) + response(s, k + 1);
@@ -496,6 +505,14 @@ static int modal_candidate(estimator *e, const candidate *c, const candidate *pr
 
 /* ---------------------------------------------------------------- the driver */
 
+static candidate candidate_of(const ident_sweep *s, const candidate_ref *r, const piece *segs, const int *saddle_l,
+                              const int *saddle_r)
+{
+    int i = r->index;
+    double prom = db(s->mag[i]) - fmax(db(s->mag[saddle_l[i]]), db(s->mag[saddle_r[i]]));
+    return (candidate){ i, saddle_l[i], saddle_r[i], segs[r->piece].lo, segs[r->piece].hi, prom };
+}
+
 static int excluded(const ident_peak_opts *o, double f)
 {
     if (!(f >= o->band_lo && f <= o->band_hi)) return 1;
@@ -522,9 +539,21 @@ ident_status ident_estimate_peaks_counted(const ident_sweep *s, const ident_peak
             !(s->mag[k] >= 0) || !isfinite(s->mag[k]) || (s->phase && !isfinite(s->phase[k])))
             return IDENT_EVALUE;
     if (n < 3 || max == 0) return IDENT_OK;
-    int *saddle_l = malloc(4 * (size_t)n * sizeof *saddle_l);
-    double *tmp = malloc((size_t)n * sizeof *tmp);
-    candidate *cand = malloc(((size_t)n / 2 + 1) * sizeof *cand), *segs = malloc(((size_t)n / 2 + 1) * sizeof *segs);
+    /* the pieces of usable points */
+    int nsegs = 0;
+    for (int k = 0, lo; k < n;) {
+        while (k < n && excluded(o, s->freq[k])) k++;
+        for (lo = k; k < n && !excluded(o, s->freq[k]);) k++;
+        nsegs += k - 1 - lo >= 2;
+    }
+    /* work arrays: the saddles of every point; the stack of saddles() and later the numbers
+     * whose medians are taken share one block */
+    int *saddle_l = malloc(2 * (size_t)n * sizeof *saddle_l);
+    size_t shared = (size_t)n * (sizeof(double) > 2 * sizeof(int) ? sizeof(double) : 2 * sizeof(int));
+    void *work = malloc(shared);
+    double *tmp = work;
+    candidate_ref *cand = malloc(((size_t)n / 2 + 1) * sizeof *cand);
+    piece *segs = malloc(((size_t)nsegs + 1) * sizeof *segs);
     estimator e = { .s = s, .o = o, .out = out, .max = max };
     ident_status st = IDENT_ENOMEM;
     int with_phase = s->phase && o->use_phase;
@@ -535,27 +564,27 @@ ident_status ident_estimate_peaks_counted(const ident_sweep *s, const ident_peak
         if (!e.ws || !e.u || !e.y) goto done;
         e.g = e.u + MAX_FIT_POINTS;
     }
-    if (!saddle_l || !tmp || !cand || !segs) goto done;
-    int *saddle_r = saddle_l + n, *stack = saddle_l + 2 * n, *between = saddle_l + 3 * n;
-    /* the pieces of usable points, and in each the candidates */
-    int nsegs = 0, ncand = 0;
+    if (!saddle_l || !work || !cand || !segs) goto done;
+    int *saddle_r = saddle_l + n, *stack = work, *between = stack + n;
+    /* in each piece the candidates */
+    int ncand = 0;
+    nsegs = 0;
     for (int k = 0; k < n;) {
         while (k < n && excluded(o, s->freq[k])) k++;
         int lo = k;
         while (k < n && !excluded(o, s->freq[k])) k++;
         int hi = k - 1;
         if (hi - lo < 2) continue;
-        segs[nsegs++] = (candidate){ .seg_lo = lo, .seg_hi = hi };
+        segs[nsegs] = (piece){ lo, hi };
         saddles(s->mag, lo, hi, 1, saddle_l, stack, between);
         saddles(s->mag, lo, hi, -1, saddle_r, stack, between);
         for (int i = lo + 1; i < hi; i++) {
             /* a maximum: higher than the left neighbour, not lower than the right (plateaus once) */
             if (!(s->mag[i] > s->mag[i - 1] && s->mag[i] >= s->mag[i + 1])) continue;
-            double hmax = db(s->mag[i]);
-            double prom = hmax - fmax(db(s->mag[saddle_l[i]]), db(s->mag[saddle_r[i]]));
-            if (prom < o->min_prominence_db) continue;
-            cand[ncand++] = (candidate){ i, saddle_l[i], saddle_r[i], lo, hi, prom };
+            double prom = db(s->mag[i]) - fmax(db(s->mag[saddle_l[i]]), db(s->mag[saddle_r[i]]));
+            if (prom >= o->min_prominence_db) cand[ncand++] = (candidate_ref){ i, nsegs };
         }
+        nsegs++;
     }
     noise_levels(&e, segs, nsegs, tmp);
     /* the median half-power damping, against which the magnitude-only method judges a peak */
@@ -563,19 +592,29 @@ ident_status ident_estimate_peaks_counted(const ident_sweep *s, const ident_peak
     for (int q = 0; q < ncand; q++) {
         ident_found_peak p;
         double h, a;
-        parabola_peak(s, &cand[q], &p, &h, &a);
+        candidate c = candidate_of(s, &cand[q], segs, saddle_l, saddle_r);
+        parabola_peak(s, &c, &p, &h, &a);
         if (p.zeta > 0) tmp[nz++] = p.zeta;
     }
     e.zeta_median = nz > 0 ? select_kth(tmp, nz, nz / 2) : NAN;
     for (int q = 0; q < ncand; q++) {
-        const candidate *c = &cand[q];
+        candidate cq = candidate_of(s, &cand[q], segs, saddle_l, saddle_r), *c = &cq;
         ident_found_peak p;
         double h, a;
         parabola_peak(s, c, &p, &h, &a);
         int more = -1;
         if (with_phase && top_points(s, c, db(p.mag)) >= MIN_TOP_POINTS) {
-            const candidate *prev = q > 0 && cand[q - 1].seg_lo == c->seg_lo ? &cand[q - 1] : NULL;
-            const candidate *next = q + 1 < ncand && cand[q + 1].seg_lo == c->seg_lo ? &cand[q + 1] : NULL;
+            /* the neighbouring candidates of the same piece */
+            candidate cp, cn;
+            const candidate *prev = NULL, *next = NULL;
+            if (q > 0 && cand[q - 1].piece == cand[q].piece) {
+                cp = candidate_of(s, &cand[q - 1], segs, saddle_l, saddle_r);
+                prev = &cp;
+            }
+            if (q + 1 < ncand && cand[q + 1].piece == cand[q].piece) {
+                cn = candidate_of(s, &cand[q + 1], segs, saddle_l, saddle_r);
+                next = &cn;
+            }
             more = modal_candidate(&e, c, prev, next, &p);
         }
         if (more < 0) {
@@ -597,7 +636,7 @@ ident_status ident_estimate_peaks_counted(const ident_sweep *s, const ident_peak
     st = IDENT_OK;
 done:
     free(saddle_l);
-    free(tmp);
+    free(work);
     free(cand);
     free(segs);
     pf_ws_free(e.ws);
