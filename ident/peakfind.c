@@ -218,12 +218,29 @@ typedef struct {
     ident_found_peak *out;
     int max, count;
     int rejected;        /* candidates below the minimum quality */
+    int conj;            /* fit the conjugate response: the sweep's phase has the other sign */
 } estimator;
 
 static double complex response(const ident_sweep *s, int k)
 {
     double ph = s->phase[k] * (FLEX_PI / 180);
     return s->mag[k] * (cos(ph) + I * sin(ph));
+}
+
+/* Whether the phase rises through the peak's half-power band. A pole lowers it by about 90
+ * degrees there for a response exp(+i w t) (the model's convention, whatever the residue's
+ * sign); instruments and files that use exp(-i w t) give the conjugate, which the fit then
+ * takes. */
+static int phase_rises(const ident_sweep *s, const candidate *c, double top_db)
+{
+    double level = top_db - 10 * log10(2.0), turn = 0;
+    int i = c->index, lo = i, hi = i;
+    while (lo > c->seg_lo && db(s->mag[lo - 1]) > level && s->mag[lo - 1] <= s->mag[i]) lo--;
+    while (hi < c->seg_hi && db(s->mag[hi + 1]) > level && s->mag[hi + 1] <= s->mag[i]) hi++;
+    if (lo > c->seg_lo) lo--;
+    if (hi < c->seg_hi) hi++;
+    for (int k = lo; k < hi; k++) turn += remainder(s->phase[k + 1] - s->phase[k], 360);
+    return turn > 0;
 }
 
 /* Robust noise of the sweep from second differences, which a smooth response leaves near zero
@@ -359,6 +376,7 @@ static pf_band load_band(estimator *e, int first, int n, double fc, double scale
     for (int k = 0; k < n; k++) {
         e->u[k] = e->s->freq[first + k * stride] / fc;
         e->y[k] = response(e->s, first + k * stride) / scale;
+        if (e->conj) e->y[k] = conj(e->y[k]);
         ymax = fmax(ymax, cabs(e->y[k]));
     }
     for (int k = 0; k < n; k++) e->g[k] = 1 / fmax(cabs(e->y[k]), WEIGHT_FLOOR * ymax);
@@ -469,6 +487,7 @@ static int modal_candidate(estimator *e, const candidate *c, const candidate *pr
                             hi_lim, MIN_FIT_POINTS, &first);
     if (n < MIN_FIT_POINTS) return -1;
     double scale = s->mag[c->index];
+    e->conj = phase_rises(s, c, db(mag_peak->mag));
     pf_band band = load_band(e, first, n, fc, scale);
     n = band.n;
     ident_found_peak p = *mag_peak;
@@ -556,7 +575,13 @@ ident_status ident_estimate_peaks_counted(const ident_sweep *s, const ident_peak
     piece *segs = malloc(((size_t)nsegs + 1) * sizeof *segs);
     estimator e = { .s = s, .o = o, .out = out, .max = max };
     ident_status st = IDENT_ENOMEM;
+    /* a phase that never changes carries nothing (a file or a reader that filled it with 0) */
     int with_phase = s->phase && o->use_phase;
+    if (with_phase) {
+        double lo = INFINITY, hi = -INFINITY;
+        for (int k = 0; k < n; k++) { lo = fmin(lo, s->phase[k]); hi = fmax(hi, s->phase[k]); }
+        with_phase = hi > lo;
+    }
     if (with_phase) {
         e.ws = pf_ws_new(MAX_FIT_POINTS);
         e.u = malloc(2 * MAX_FIT_POINTS * sizeof *e.u);

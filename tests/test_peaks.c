@@ -1,8 +1,8 @@
 /* test_peaks.c: the peak estimator through ident.h (docs/peaks.md), on closed-form responses
  * with known truth (peak_cases.h): a single mode recovered to the optimizer's precision without
  * noise, two modes 3% apart both found, the shoulder between two antiresonances rejected, a
- * mode next to an antiresonance within its stated bias, sigma that covers the error on seeded
- * noisy sweeps, the magnitude-only method identical to the straightforward walk it replaced,
+ * mode next to an antiresonance within its stated bias, either sign convention of the phase and
+ * a constant phase taken as none, sigma that covers the error on seeded noisy sweeps, the magnitude-only method identical to the straightforward walk it replaced,
  * a 1M-point plateau in well under a second (issue 12), the band and excluded ranges, and the
  * checks of the settings and the sweep. */
 #include <setjmp.h>
@@ -79,6 +79,21 @@ static void test_single_mode_exact(void **state)
                 EXPECT(p->quality > 0.99, "quality %g of an exact fit", p->quality);
                 EXPECT(p->flags == 0, "flags %u", p->flags);
             }
+            /* the other sign convention (exp(-i w t)): the conjugate, the same peak */
+            for (int k = 0; k < s->n; k++) s->phase[k] = -s->phase[k];
+            ident_found_peak conj[MAX_FOUND];
+            int nc = estimate(s, 1, conj);
+            EXPECT(nc == n && nc >= 1 && conj[0].method == IDENT_PEAK_MODAL && fabs(conj[0].freq / 10 - 1) < tol_f &&
+                       fabs(conj[0].zeta_fit / zeta - 1) < tol_z,
+                   "conjugate phase: %d peaks, freq %.12g, method %d", nc, nc ? conj[0].freq : NAN,
+                   nc ? (int)conj[0].method : -1);
+            /* a phase that never changes (a file that filled it with 0) is no phase */
+            for (int k = 0; k < s->n; k++) s->phase[k] = 0;
+            ident_found_peak flat[MAX_FOUND], mag[MAX_FOUND];
+            int nf = estimate(s, 1, flat), nm = estimate(s, 0, mag);
+            EXPECT(nf == nm && nf >= 1 && flat[0].method == IDENT_PEAK_PARABOLA && flat[0].freq == mag[0].freq,
+                   "constant phase: %d peaks, method %d, freq %.12g; magnitude only: %d, %.12g", nf,
+                   nf ? (int)flat[0].method : -1, nf ? flat[0].freq : NAN, nm, nm ? mag[0].freq : NAN);
             ident_sweep_free(s);
         }
     end_test();
@@ -324,6 +339,7 @@ static void test_plateau_linear(void **state)
         for (int k = 0; k < N; k++) {
             s->freq[k] = 1 + k;
             s->mag[k] = k % 2 ? 2e-6 : 1e-6;
+            if (with_phase) s->phase[k] = -1e-4 * k;   /* a phase that varies: the modal path */
         }
         static const int MAXES[] = { 1000, N / 2 + 1 };
         for (int mi = 0; mi < 2; mi++) {

@@ -497,7 +497,8 @@ typedef struct {
     double min_quality;        /* candidates of lower quality are dropped [0.5] */
     int keep_rejected;         /* 1: return them too, flagged IDENT_PEAK_REJECTED (they take room
                                 * in the output) [0] */
-    int use_phase;             /* 1: modal fits where the sweep has a phase [1]; 0: magnitude only */
+    int use_phase;             /* 1: modal fits where the sweep has a phase that varies (either
+                                * sign convention) [1]; 0: magnitude only */
     int two_mode;              /* 1: try a two-mode fit on every candidate [1] */
 } ident_peak_opts;
 
