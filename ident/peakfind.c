@@ -4,6 +4,7 @@
  * estimated by a local modal fit (peakfit.c); otherwise by a parabola in (ln f, dB) through the
  * top and half-power points for the damping. Each peak gets a sigma and a quality in [0, 1]. */
 #include "peak_impl.h"
+#include "rng.h"
 
 #include <gsl/gsl_cdf.h>
 #include <math.h>
@@ -73,12 +74,15 @@ static double crossing(const ident_sweep *s, int i, int j, double level)
     return exp(log(s->freq[i]) + t * (log(s->freq[j]) - log(s->freq[i])));
 }
 
-/* The k-th smallest of v[n] (reordered), Hoare's selection: linear on average. */
+/* The k-th smallest of v[n] (reordered), Hoare's selection with pseudo-random pivots: linear on
+ * average whatever the order of the data (a fixed pivot position has inputs that make it
+ * quadratic); the value found does not depend on the pivots. */
 static double select_kth(double *v, int n, int k)
 {
     int lo = 0, hi = n - 1;
+    uint64_t state = 1;
     while (lo < hi) {
-        double pivot = v[lo + (hi - lo) / 2];
+        double pivot = v[lo + (int)(ident_rng_next(&state) % (uint64_t)(hi - lo + 1))];
         int i = lo, j = hi;
         while (i <= j) {
             while (v[i] < pivot) i++;

@@ -325,9 +325,11 @@ int pf_fit_modes(pf_ws *ws, const pf_band *b, int nmodes, const double *w0, cons
     if (!ws || !b || b->n > ws->nmax || nmodes < 1 || nmodes > PF_MAX_MODES) return -1;
     ws->band = b;
     ws->nmodes = nmodes;
-    double ws_[PF_MAX_MODES], zs[PF_MAX_MODES];
+    for (int r = 0; r < nmodes; r++)
+        if (!(w0[r] > 0) || !(z0[r] > 0) || !isfinite(w0[r]) || !isfinite(z0[r])) return -1;
+    double w_rfp[PF_MAX_MODES], z_rfp[PF_MAX_MODES];
     const double *starts_w[2] = { NULL, w0 }, *starts_z[2] = { NULL, z0 };
-    if (nmodes == 1 && rfp_start(ws, w0, z0, ws_, zs)) { starts_w[0] = ws_; starts_z[0] = zs; }
+    if (nmodes == 1 && rfp_start(ws, w0, z0, w_rfp, z_rfp)) { starts_w[0] = w_rfp; starts_z[0] = z_rfp; }
     int ok = -1;
     for (int i = 0; i < 2; i++) {
         if (!starts_w[i]) continue;

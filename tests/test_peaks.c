@@ -3,8 +3,9 @@
  * noise, two modes 3% apart both found, the shoulder between two antiresonances rejected, a
  * mode next to an antiresonance within its stated bias, either sign convention of the phase and
  * a constant phase taken as none, sigma that covers the error on seeded noisy sweeps, the magnitude-only method identical to the straightforward walk it replaced,
- * a 1M-point plateau in well under a second (issue 12), the band and excluded ranges, and the
- * checks of the settings and the sweep. */
+ * a 1M-point plateau in well under a second (issue 12), the band and excluded ranges, the
+ * checks of the settings and the sweep, and the local fit's covariance (its analytic Jacobian)
+ * against one from finite differences of the model. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -13,6 +14,7 @@
 
 #include "check_harness.h"
 #include "peak_cases.h"
+#include "peak_impl.h"   /* the local fit itself, for its covariance against finite differences */
 
 #include <math.h>
 #include <stdio.h>
@@ -500,6 +502,110 @@ static void test_bad_input(void **state)
     end_test();
 }
 
+/* ---------------------------------------------------------------- the local fit's covariance */
+
+/* The fit's parameters as 8 reals (w, zeta, a, c, e) and back. */
+static void fit_get(const pf_fit *f, double *x)
+{
+    double v[8] = { f->w[0], f->z[0], creal(f->a[0]), cimag(f->a[0]), creal(f->c), cimag(f->c), creal(f->e), cimag(f->e) };
+    memcpy(x, v, sizeof v);
+}
+
+static void fit_set(pf_fit *f, const double *x)
+{
+    f->w[0] = x[0];
+    f->z[0] = x[1];
+    f->a[0] = x[2] + I * x[3];
+    f->c = x[4] + I * x[5];
+    f->e = x[6] + I * x[7];
+}
+
+static void test_covariance_fd(void **state)
+{
+    (void)state;
+    /* a noisy band about a mode at 10, fitted; then J by central differences of the weighted
+     * residuals g (y - model) over the 8 parameters, (J^T J)^-1 by Gauss-Jordan, scaled by
+     * rss / (2n - 8): the variance of w must be the fit's */
+    enum { NB = 41, P = 8 };
+    ident_sweep *s = make_sweep(find_case("single"), 0.02, 0.02, 3);
+    assert_non_null(s);
+    int first = 0;
+    while (s->freq[first] < 10 * exp(-0.06)) first++;
+    double u[NB], g[NB];
+    double complex y[NB];
+    for (int k = 0; k < NB; k++) {
+        double ph = s->phase[first + k] * FLEX_PI / 180;
+        u[k] = s->freq[first + k] / 10;
+        y[k] = s->mag[first + k] * (cos(ph) + I * sin(ph)) / 25;
+        g[k] = 1 / cabs(y[k]);
+    }
+    pf_band band = { NB, u, y, g };
+    pf_ws *ws = pf_ws_new(NB);
+    assert_non_null(ws);
+    pf_fit f;
+    memset(&f, 0, sizeof f);
+    double w0 = 1, z0 = 0.02;
+    assert_int_equal(pf_fit_modes(ws, &band, 1, &w0, &z0, &f), 0);
+    double x[P], jac[2 * NB][P], a[P][2 * P];
+    fit_get(&f, x);
+    for (int j = 0; j < P; j++) {
+        double h = 1e-6 * fmax(fabs(x[j]), 1e-3), xp[P], xm[P];
+        memcpy(xp, x, sizeof x);
+        memcpy(xm, x, sizeof x);
+        xp[j] += h;
+        xm[j] -= h;
+        pf_fit fp = f, fm = f;
+        fit_set(&fp, xp);
+        fit_set(&fm, xm);
+        for (int k = 0; k < NB; k++) {
+            double complex d = (pf_model(&fp, u[k]) - pf_model(&fm, u[k])) / (2 * h) * g[k];
+            jac[2 * k][j] = creal(d);
+            jac[2 * k + 1][j] = cimag(d);
+        }
+    }
+    for (int i = 0; i < P; i++)
+        for (int j = 0; j < 2 * P; j++) {
+            a[i][j] = j == P + i;
+            if (j < P)
+                for (int k = 0; k < 2 * NB; k++) a[i][j] += jac[k][i] * jac[k][j];
+        }
+    for (int c = 0; c < P; c++) {
+        int piv = c;
+        for (int r = c + 1; r < P; r++)
+            if (fabs(a[r][c]) > fabs(a[piv][c])) piv = r;
+        for (int j = 0; j < 2 * P; j++) { double t = a[c][j]; a[c][j] = a[piv][j]; a[piv][j] = t; }
+        double d = a[c][c];
+        for (int j = 0; j < 2 * P; j++) a[c][j] /= d;
+        for (int r = 0; r < P; r++)
+            if (r != c) {
+                double m = a[r][c];
+                for (int j = 0; j < 2 * P; j++) a[r][j] -= m * a[c][j];
+            }
+    }
+    double rss = 0;
+    for (int k = 0; k < NB; k++) rss += pow(cabs(y[k] - pf_model(&f, u[k])) * g[k], 2);
+    double s2 = rss / (2 * NB - P), var_w = s2 * a[0][P], var_z = s2 * a[1][P + 1];
+    set_ctx("one mode, 41 points, noise 2%%");
+    EXPECT(fabs(rss / f.rss - 1) < 1e-9, "rss %.12g, the fit's %.12g", rss, f.rss);
+    EXPECT(fabs(sqrt(f.var_w[0] / var_w) - 1) < 1e-4, "sd of w %.8g, from finite differences %.8g", sqrt(f.var_w[0]),
+           sqrt(var_w));
+    EXPECT(fabs(sqrt(f.var_z[0] / var_z) - 1) < 1e-4, "sd of zeta %.8g, from finite differences %.8g", sqrt(f.var_z[0]),
+           sqrt(var_z));
+    /* and the fit is a minimum: the gradient J^T r vanishes */
+    for (int j = 0; j < P; j++) {
+        double grad = 0, norm = 0;
+        for (int k = 0; k < NB; k++) {
+            double complex r = (y[k] - pf_model(&f, u[k])) * g[k];
+            grad += jac[2 * k][j] * creal(r) + jac[2 * k + 1][j] * cimag(r);
+            norm += jac[2 * k][j] * jac[2 * k][j] + jac[2 * k + 1][j] * jac[2 * k + 1][j];
+        }
+        EXPECT(fabs(grad) < 1e-6 * sqrt(norm * rss), "gradient %g along parameter %d", grad, j);
+    }
+    pf_ws_free(ws);
+    ident_sweep_free(s);
+    end_test();
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -508,6 +614,7 @@ int main(void)
         cmocka_unit_test(test_sigma_coverage),      cmocka_unit_test(test_magnitude_unchanged),
         cmocka_unit_test(test_plateau_linear),      cmocka_unit_test(test_band_and_exclusions),
         cmocka_unit_test(test_undersampled),        cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_covariance_fd),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
