@@ -60,6 +60,10 @@ static const double NEIGHBOUR_HALFWIDTHS = 10;  /* a candidate this close is fit
 static const double WEIGHT_FLOOR = 0.01;    /* noise scale at least 1% of the band's largest |H| */
 static const double NOISE_FLOOR = 0.005;    /* misfit below 0.5% (relative) is always a good fit */
 static const double TWO_MODE_ALPHA = 1e-3;  /* F-test level for a second mode */
+/* sigma is never below this (relative): on a noise-free sweep the residual-scaled covariance
+ * sees only the local model's own misfit (the tails of the modes outside the band), and the
+ * estimate's error, up to 1e-5 in the study, is then several of those sigmas */
+static const double SIGMA_FLOOR = 1e-5;
 static const double DB_PER_NEPER2 = 4.342944819032518;   /* 10 / ln 10 */
 /* the two terms of the magnitude-only sigma, calibrated by tests/peak_study.c */
 static const double VERTEX_COEF = 1.25, SELECT_COEF = 0.5;
@@ -465,7 +469,7 @@ static int two_mode(estimator *e, const candidate *c, const candidate *prev, con
         p.method = IDENT_PEAK_MODAL2;
         p.flags |= IDENT_PEAK_TWO_MODE;
         p.freq = two.w[r] * fc;
-        p.sigma = fmax(sqrt(two.var_w[r]) * fc, 1e-9 * p.freq);
+        p.sigma = fmax(sqrt(two.var_w[r]) * fc, SIGMA_FLOOR * p.freq);
         p.zeta_fit = two.z[r];
         p.mag = cabs(pf_model(&two, two.w[r])) * scale;
         p.quality = q[r];
@@ -507,7 +511,7 @@ static int modal_candidate(estimator *e, const candidate *c, const candidate *pr
         return finish(e, &p);
     }
     p.freq = f1.w[0] * fc;
-    p.sigma = isfinite(f1.var_w[0]) ? fmax(sqrt(f1.var_w[0]) * fc, 1e-9 * p.freq) : NAN;
+    p.sigma = isfinite(f1.var_w[0]) ? fmax(sqrt(f1.var_w[0]) * fc, SIGMA_FLOOR * p.freq) : NAN;
     p.zeta_fit = f1.z[0];
     p.mag = cabs(pf_model(&f1, f1.w[0])) * scale;
     p.quality = isfinite(p.sigma) ? modal_quality(e, &f1, 0, &band, misfit_of(&f1)) : 0;
@@ -651,7 +655,7 @@ ident_status ident_estimate_peaks_counted(const ident_sweep *s, const ident_peak
             /* the shape from the half-power width, else from the parabola's own curvature */
             double zshape = p.zeta > 0 ? p.zeta : a < 0 ? sqrt(DB_PER_NEPER2 / -a) : NAN;
             double rel = parabola_sigma_rel(zshape, h, e.sd_db);
-            p.sigma = isfinite(rel) ? fmax(rel * p.freq, 1e-9 * p.freq) : NAN;
+            p.sigma = isfinite(rel) ? fmax(rel * p.freq, SIGMA_FLOOR * p.freq) : NAN;
             /* a peak far wider than the sweep's typical one is more likely a shoulder between
              * antiresonances than a mode; an undersampled one is as good as its sigma */
             double qd = p.zeta > 0 && e.zeta_median > 0 ? fmin(1, pow(3 * e.zeta_median / p.zeta, 2)) : 0.5;

@@ -77,7 +77,9 @@ static void test_single_mode_exact(void **state)
                 EXPECT(p->method == IDENT_PEAK_MODAL, "method %d, expected the modal fit", (int)p->method);
                 EXPECT(fabs(p->freq / 10 - 1) < tol_f, "freq %.12g, true 10 (tolerance %g)", p->freq, tol_f);
                 EXPECT(fabs(p->zeta_fit / zeta - 1) < tol_z, "zeta_fit %.10g, true %g", p->zeta_fit, zeta);
-                EXPECT(p->sigma > 0 && p->sigma < 1e-4 * p->freq, "sigma %g of a noise-free sweep", p->sigma);
+                /* the floor: the local model's own accuracy on clean sweeps (docs/peaks.md) */
+                EXPECT(p->sigma >= 0.999999e-5 * p->freq && p->sigma < 1e-4 * p->freq, "sigma %g of a noise-free sweep",
+                       p->sigma);
                 EXPECT(p->quality > 0.99, "quality %g of an exact fit", p->quality);
                 EXPECT(p->flags == 0, "flags %u", p->flags);
             }
