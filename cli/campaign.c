@@ -31,7 +31,8 @@ static int check_output(const campaign *c, const fio_test *t, const flex_arm *ar
     return EXIT_OK;
 }
 
-int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, double prominence, cli_outs *outs)
+int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, const ident_peak_opts *peak_opts,
+                  cli_outs *outs)
 {
     memset(c, 0, sizeof *c);
     snprintf(c->manifest, sizeof c->manifest, "%s", strcmp(manifest, "-") ? manifest : "<stdin>");
@@ -62,7 +63,16 @@ int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, double
         }
         const ident_sweep *s = c->sweeps[i];
         int n = 0, ci;
-        if (ident_find_peaks(s, prominence, found, MAX_FOUND, &n)) { rc = cli_fail(EXIT_COMPUTE, "peak finding failed"); goto done; }
+        /* the estimator leaves the excluded ranges out itself (no peak reaches across one) */
+        ident_band ex[IDENT_MAX_EXCLUDE];
+        for (int k = 0; k < t->nexclude; k++) ex[k] = (ident_band){ t->exclude[k][0], t->exclude[k][1] };
+        ident_peak_opts po = *peak_opts;
+        po.exclude = ex;
+        po.nexclude = t->nexclude;
+        if (ident_estimate_peaks(s, &po, found, MAX_FOUND, &n)) {
+            rc = cli_fail(EXIT_COMPUTE, "%s:%d: test %s: peak finding failed", c->manifest, t->line, t->id);
+            goto done;
+        }
         ident_test it = { .input = t->input, .unit = s->unit, .band = { s->freq[0], s->freq[s->n - 1] },
                           .nexclude = t->nexclude };
         snprintf(it.output, sizeof it.output, "%s", t->output);
@@ -73,7 +83,9 @@ int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, double
         }
         for (int k = 0; k < n; k++) {
             if (excluded(t, found[k].freq)) continue;   /* a test stand's resonance, a known artefact */
-            ident_peak p = { .freq = found[k].freq, .unit = s->unit, .family = t->family, .line = t->line };
+            /* sigma as the estimator gives it, at least 1e-10 of the frequency as the data require */
+            double sigma = isfinite(found[k].sigma) ? fmax(found[k].sigma, 1e-10 * found[k].freq) : 0;
+            ident_peak p = { .freq = found[k].freq, .unit = s->unit, .sigma = sigma, .family = t->family, .line = t->line };
             int np = ident_data_npeaks(c->data);
             if (np == cap) {
                 int nc = cap ? 2 * cap : 64;
@@ -86,7 +98,8 @@ int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, double
                 cli_error("%s:%d: test %s: %s", c->manifest, t->line, t->id, ident_data_errmsg(c->data));
                 goto done;
             }
-            c->peaks[np] = (campaign_peak){ found[k].zeta, found[k].prominence, NAN };
+            c->peaks[np] = (campaign_peak){ isfinite(found[k].zeta_fit) ? found[k].zeta_fit : found[k].zeta, found[k].prominence,
+                                            found[k].quality };
         }
     }
     if (ident_data_npeaks(c->data) == 0) { cli_error("%s: no test shows a peak", c->manifest); goto done; }

@@ -134,7 +134,9 @@ static int run_model(model_row *row, const char *data_path, const cli_model_opts
     memset(&camp, 0, sizeof camp);
     int rc = EXIT_USAGE;
     if (a->campaign) {   /* read again for every model: each arm checks the outputs */
-        if ((rc = campaign_load(&camp, a->campaign, arm, a->prominence, a->outs))) goto done;
+        ident_peak_opts po = ident_peak_opts_default();
+        po.min_prominence_db = a->prominence;
+        if ((rc = campaign_load(&camp, a->campaign, arm, &po, a->outs))) goto done;
         rc = EXIT_USAGE;
         d = camp.data;
         camp.data = NULL;
