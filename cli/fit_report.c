@@ -332,7 +332,7 @@ static void print_parameters(FILE *fp, const ident_fit *f, const ident_fit_summa
 static void print_basins(FILE *fp, const ident_fit *f, const ident_fit_summary *s)
 {
     int nb = ident_fit_nbasins(f), nf = ident_fit_nfree(f);
-    fprintf(fp, "\nMinima found by the %d starts (one minimum: parameters within 0.1%% of their range, cost within 1e-4)\n",
+    fprintf(fp, "\nMinima found by the %d starts (one minimum: parameters within 0.1%% of their range, likelihoods within 1%%)\n",
             s->starts);
     fprintf(fp, "%3s %6s %12s %9s %11s", "min", "starts", "cost", "RMS", "likelihood");
     for (int j = 0; j < nf; j++) fprintf(fp, " %12s", param_name(f, j));

@@ -429,7 +429,7 @@ static void fit_minima(page *pg, const ident_fit *f, const ident_fit_summary *s)
     int nb = ident_fit_nbasins(f), nf = ident_fit_nfree(f);
     if (s->starts <= 0) return;
     fprintf(fp, "<section id=\"minima\">\n<h2>Minima found</h2>\n<p>The distinct minima the %d starts ended in (one "
-                "minimum: parameters within 0.1%% of their range, cost within 1e-4), best first; likelihood ratio = "
+                "minimum: parameters within 0.1%% of their range, likelihoods within 1%%), best first; likelihood ratio = "
                 "L(minimum) / L(best) = ", s->starts);
     html_text(fp, fit_likelihood_formula(f));
     fputs(". A ratio of at least 0.05 means the data cannot reject that minimum.</p>\n<table>\n<tr><th>minimum</th>"

@@ -9,16 +9,35 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Two ends are one minimum when every parameter agrees to 1e-3 of its search range and the
- * costs to 1e-4: exploring searches stop about 1e-3 apart, the distinct minima of these
- * problems lie much further apart. The best POLISH minima are polished. */
+/* Two ends are one minimum when every parameter agrees to 1e-3 of its search range and their
+ * likelihoods to 1%: exploring searches stop about 1e-3 apart, short of the bottom by a cost
+ * the data cannot tell from it, while the distinct minima of these problems lie much further
+ * apart. The best POLISH minima are polished. */
 #define SAME_X 1e-3
-#define SAME_F 1e-4
+#define SAME_LR 0.99
 enum { POLISH = 4 };
+
+/* Whether every active peak has a sigma: costs are then chi-square values. */
+static int chi_square_costs(const ident_data *d)
+{
+    for (int k = 0; k < d->npeaks; k++)
+        if (d->peaks[k].p.family != 'x' && !(d->peaks[k].p.sigma > 0)) return 0;
+    return d->npeaks > 0;
+}
+
+/* The likelihood ratio of two costs (the larger against the smaller), as the basin report
+ * words it: exp(-dchi2 / 2) with sigma, (S_lo / S_hi)^(n/2) without. */
+static double cost_ratio(const ident_fit *f, double a, double b)
+{
+    double lo = fmin(a, b), hi = fmax(a, b);
+    if (!(hi > lo)) return 1;
+    if (chi_square_costs(f->d)) return exp(-(hi - lo) / 2);
+    return lo > 0 ? pow(lo / hi, ident_data_active_peaks(f->d) / 2.0) : 0;
+}
 
 static int same_minimum(const ident_fit *f, const double *x, double fx, const double *y, double fy)
 {
-    if (fabs(fx - fy) > SAME_F * fmax(fabs(fx), fabs(fy)) + 1e-12) return 0;
+    if (!(cost_ratio(f, fx, fy) >= SAME_LR)) return 0;
     for (int j = 0; j < f->o.nfree; j++) {
         double span = ident_to_search(&f->o, j, f->o.upper[j]) - ident_to_search(&f->o, j, f->o.lower[j]);
         if (fabs(x[j] - y[j]) > SAME_X * fmax(span, 1.0)) return 0;

@@ -109,6 +109,10 @@ typedef struct {
     double dl[IDENT_MAX_FREE][FLEX_MAX_COORDS];  /* d lambda_m / d p_j */
 } config_eval;
 
+/* Every peak's weight 1 (equal relative weights, sigma ignored): the objective a multi-start
+ * explores with, whose basins are as wide as the data allow (weights of 1e4 make them needles);
+ * 1 if some weight changed. */
+int ident_evaluator_unit_weights(evaluator *ev);
 /* Tables of an evaluator over data d and settings o (arm and ws are the caller's). */
 ident_status ident_evaluator_init(evaluator *ev, const ident_data *d, const fit_opts *o, flex_arm *arm);
 void ident_evaluator_free(evaluator *ev);

@@ -44,6 +44,17 @@ ident_status ident_evaluator_init(evaluator *ev, const ident_data *d, const fit_
     return IDENT_OK;
 }
 
+int ident_evaluator_unit_weights(evaluator *ev)
+{
+    int changed = 0;
+    double *w = (double *)ev->weight;   /* the evaluator's own table */
+    for (int k = 0; k < ev->d->npeaks; k++) {
+        changed |= w[k] != 1;
+        w[k] = 1;
+    }
+    return changed;
+}
+
 void ident_evaluator_free(evaluator *ev)
 {
     flex_ws_free(ev->ws);

@@ -165,9 +165,17 @@ static void *worker(void *arg)
 {
     multistart *ms = arg;
     const fit_opts *o = ms->o;
-    evaluator ev;
-    flex_arm *arm = flex_arm_copy(ms->arm0);
+    evaluator ev, eu;
+    flex_arm *arm = flex_arm_copy(ms->arm0), *arm_u = flex_arm_copy(ms->arm0);
     int ok = arm && ident_evaluator_init(&ev, ms->d, o, arm) == IDENT_OK;
+    /* with sigma, a start explores with equal weights, then refines with the data's own: the
+     * weighted minima are needles that few starts would find, the unweighted ones as wide as
+     * the data allow, and the two lie close together */
+    int two = ok && ms->starts > 1 && arm_u && ident_evaluator_init(&eu, ms->d, o, arm_u) == IDENT_OK;
+    if (two && !ident_evaluator_unit_weights(&eu)) {
+        ident_evaluator_free(&eu);
+        two = 0;
+    }
     for (;;) {
         int stop = o->cancel && o->cancel(o->cancel_ctx);
         pthread_mutex_lock(&ms->lock);
@@ -190,6 +198,23 @@ static void *worker(void *arg)
             double xg[IDENT_MAX_FREE];
             memcpy(xg, ev.best_x, (size_t)nf * sizeof *xg);
             if (!ev.stop) st = run_search(&ev, &algos[0], xg, ms->lb, ms->ub, o->maxeval, ms->xtol, NULL);
+        } else if (two) {
+            eu.best_f = INFINITY;
+            eu.evals = eu.calls = eu.failed = eu.stop = 0;
+            memcpy(eu.best_x, x, (size_t)nf * sizeof *x);
+            st = run_search(&eu, ms->algo, x, ms->lb, ms->ub, o->maxeval, ms->xtol, NULL);
+            double xu[IDENT_MAX_FREE];
+            memcpy(xu, eu.best_x, (size_t)nf * sizeof *xu);
+            if (!eu.stop && eu.best_f < 1e30) {
+                ev.evals = eu.evals;
+                ev.calls = eu.calls;
+                /* to the fit's own tolerance: a needle's end is only known at its bottom */
+                st = run_search(&ev, ms->algo, xu, ms->lb, ms->ub, o->maxeval, o->xtol_rel, NULL);
+            } else {
+                ev.stop = eu.stop;
+                ev.failed = eu.failed;
+                if (eu.failed) snprintf(ev.err, sizeof ev.err, "%s", eu.err);
+            }
         } else {
             st = run_search(&ev, ms->algo, x, ms->lb, ms->ub, o->maxeval, ms->xtol, NULL);
         }
@@ -209,7 +234,9 @@ static void *worker(void *arg)
         pthread_mutex_unlock(&ms->lock);
     }
     if (ok) ident_evaluator_free(&ev);
+    if (two) ident_evaluator_free(&eu);
     flex_arm_free(arm);
+    flex_arm_free(arm_u);
     return NULL;
 }
 
