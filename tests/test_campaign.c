@@ -323,6 +323,64 @@ static void test_reuse(void **state)
     run_free(&r);
 }
 
+
+/* The committed demo campaign (datasets/campaign-demo/README.md): sixteen tests in three
+ * instrument styles, a stand resonance excluded, a cut band; the default fit recovers the
+ * truth, omega included, from the sweeps alone. */
+static void test_demo_campaign(void **state)
+{
+    (void)state;
+    static const double truth[5] = {0.82, 0.55, 0.41, 0.038, 7.9};
+    static const char manifest[] = "datasets/campaign-demo/manifest.csv";
+    char params[PATH_CAP], peaks[PATH_CAP];
+    tmp_path(params, sizeof params, "demo.params.csv");
+    tmp_path(peaks, sizeof peaks, "demo.peaks.csv");
+    struct run r;
+    struct args a = {0};
+    args_add(&a, "fit", "--campaign", manifest, "--free", "k,kt,m,jtip,omega", "--params-out", params, NULL);
+    if (run_ok(&r, &a, "fit --campaign datasets/campaign-demo/manifest.csv")) {
+        char *text = slurp(params, NULL);
+        struct csv c;
+        csv_parse(&c, text ? text : "");
+        for (int j = 0; j < 5; j++) {
+            double v = NAN;
+            for (size_t i = 1; i < c.n; i++)
+                if (!strcmp(csv_get(&c, i, 0), NAMES[j]))
+                    parse_num(csv_get(&c, i, 1), &v);
+            CHECK(&r, near(v, truth[j], j == 4 ? 0.02 : 0.03, 0), "demo campaign: %s = %.6g, truth %g (%.2f%% off)", NAMES[j],
+                  v, truth[j], 100 * (v / truth[j] - 1));
+        }
+        csv_free(&c);
+        free(text);
+        CHECK(&r, strstr(r.out, "frequencies in Hz") && strstr(r.out, "16 configurations"), "the report's first line");
+    }
+    run_free(&r);
+    /* the peaks: every style read; none in the excluded 9.5-9.9 Hz of t02 and t09; none of t15
+     * beyond its band */
+    struct args b = {0};
+    args_add(&b, "peaks", "--campaign", manifest, "--out", peaks, NULL);
+    if (run_ok(&r, &b, "peaks --campaign (demo)")) {
+        char *text = slurp(peaks, NULL);
+        struct csv c;
+        csv_parse(&c, text ? text : "");
+        long cc = csv_col(&c, "config"), cf = csv_col(&c, "freq");
+        int per[17] = {0};
+        for (size_t i = 1; i < c.n; i++) {
+            const char *id = csv_get(&c, i, cc);
+            double f = NAN;
+            parse_num(csv_get(&c, i, cf), &f);
+            int t = id[0] == 't' ? atoi(id + 1) : 0;
+            if (t >= 1 && t <= 16) per[t]++;
+            if (t == 2 || t == 9) CHECK(&r, !(f >= 9.5 && f <= 9.9), "%s: a peak at %g Hz inside its excluded 9.5-9.9", id, f);
+            if (t == 15) CHECK(&r, f <= 11, "t15: a peak at %g Hz beyond its band (0.5-11 Hz)", f);
+        }
+        for (int t = 1; t <= 16; t++) CHECK(&r, per[t] >= 1, "test t%02d: no peak read from its sweep", t);
+        csv_free(&c);
+        free(text);
+    }
+    run_free(&r);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -330,6 +388,7 @@ int main(void)
         cmocka_unit_test(test_peaks_campaign_merged),
         cmocka_unit_test(test_manifest_refusals),
         cmocka_unit_test(test_reuse),
+        cmocka_unit_test(test_demo_campaign),
     };
     return cmocka_run_group_tests(tests, setup_campaign, harness_teardown);
 }

@@ -11,13 +11,31 @@ $b sweep --from 0,90,0 --to 0,15,150 --steps 61 --plot docs/img/sweep-table2.png
 $b map --th2 0:180:100 --th3 -180:180:100 --plot docs/img/map-lowest.png > /dev/null
 $b fit fits/table3.fit --plot fits/table3.png > /dev/null
 $b fit fits/table3.fit --cv --profile --bootstrap 100 --report fits/table3.html > /dev/null
-# the report as it opens in a browser (1100 pixels wide, shown at 0.7: the verdict down to the residuals)
-if command -v chromium > /dev/null 2>&1; then
+$b fit --campaign datasets/campaign-demo/manifest.csv --free k,kt,m,jtip,omega \
+    --report datasets/campaign-demo/report.html > /dev/null
+# the reports as they open in a browser (1100 pixels wide, shown at 0.7): Table 3 from the
+# verdict down to the residuals; the campaign's section of test panels (cut out of the page)
+shot() {   # shot PAGE.html PICTURE.png HEIGHT
+    case $1 in /*) page=$1 ;; *) page=$PWD/$1 ;; esac
     profile=$(mktemp -d)
     HOME=$profile chromium --headless --no-sandbox --disable-gpu --no-first-run --disable-extensions \
-        --host-resolver-rules="MAP * ~NOTFOUND" --user-data-dir="$profile" --hide-scrollbars --window-size=1100,2900 --force-device-scale-factor=0.7 \
-        --screenshot=docs/img/report-table3.png "file://$PWD/fits/table3.html" > /dev/null 2>&1
+        --host-resolver-rules="MAP * ~NOTFOUND" --user-data-dir="$profile" --hide-scrollbars --window-size=1100,$3 \
+        --force-device-scale-factor=0.7 --screenshot="$2" "file://$page" > /dev/null 2>&1
     rm -rf "$profile"
+}
+if command -v chromium > /dev/null 2>&1; then
+    shot fits/table3.html docs/img/report-table3.png 2900
+    tests=$(mktemp -d)/tests.html
+    python3 - datasets/campaign-demo/report.html "$tests" <<'PY'
+import sys
+page = open(sys.argv[1], encoding='utf-8').read()
+start = page.index('<section id="tests"')
+end = page.index('</section>', start) + len('</section>')
+head = page[:page.index('<body')]
+open(sys.argv[2], 'w', encoding='utf-8').write(head + '<body>' + page[start:end] + '</body></html>')
+PY
+    shot "$tests" docs/img/report-campaign.png 2200
+    rm -rf "$(dirname "$tests")"
 else
-    echo "make-pictures.sh: no chromium, docs/img/report-table3.png not remade" >&2
+    echo "make-pictures.sh: no chromium, the report screenshots not remade" >&2
 fi
