@@ -191,7 +191,7 @@ fuzzers: $(FUZZ_TARGETS:%=$(BUILD)/fuzz_%)
 
 test: $(BUILD)/flexid $(BUILD)/$(SONAME) $(TESTS)
 	@FLEXID=$(BUILD)/flexid BUILD=$(BUILD) CC="$(CC)" CFLAGS="$(CFLAGS)" MAKE="$(MAKE)" \
-	    sh tests/run.sh $(TESTS) -- tests/layers.sh tests/install.sh tests/python.sh tests/report.sh tests/browser.sh
+	    sh tests/run.sh $(TESTS) -- tests/layers.sh tests/install.sh tests/python.sh tests/report.sh tests/browser.sh tests/docs.sh
 
 layers:
 	@sh tests/layers.sh
