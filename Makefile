@@ -54,6 +54,12 @@ CMOCKA_CFLAGS  = $(shell $(PKG_CONFIG) --cflags cmocka)
 CMOCKA_LIBS    = $(shell $(PKG_CONFIG) --libs cmocka)
 CSV_LIBS       = -lcsv
 LIB_DEPS       = $(LAPACK_LIBS) $(NLOPT_LIBS) $(GSL_LIBS) $(CSV_LIBS) -lpthread -lm
+# The program links GSL and libcsv from their archives (only the few routines it calls come
+# in): loading libgsl.so costs the start-up of a short command about half of /bin/true's whole
+# run in relocations (docs/man/flexid.1, PERFORMANCE). NLopt ships no archive: it stays shared.
+GSL_LIBDIR     = $(shell $(PKG_CONFIG) --variable=libdir gsl)
+PROG_DEPS      = $(LAPACK_LIBS) $(NLOPT_LIBS) $(GSL_LIBDIR)/libgsl.a $(GSL_LIBDIR)/libgslcblas.a \
+                 $(GSL_LIBDIR)/libcsv.a -lpthread -lm
 
 MODEL_INC   := -Imodel/include
 IDENT_INC   := $(MODEL_INC) -Iident/include
@@ -123,7 +129,7 @@ $(BUILD)/tests/%.o: tests/%.c
 	$(CC) $(CLI_INC) -Imodel -Iident -Iformats -Itests $(LAPACKE_CFLAGS) $(CMOCKA_CFLAGS) $(NLOPT_CFLAGS) $(DEPFLAGS) $(WARN) $(CFLAGS) -c $< -o $@
 $(BUILD)/bench/%.o: bench/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(CLI_INC) $(DEPFLAGS) $(WARN) $(CFLAGS) -c $< -o $@
+	$(CC) $(CLI_INC) -Itests $(DEPFLAGS) $(WARN) $(CFLAGS) -c $< -o $@
 
 # The reference arm is compiled in from its description file, so the two cannot drift apart.
 $(BUILD)/model/reference_arm.c: arms/reference.arm
@@ -154,7 +160,7 @@ $(BUILD)/$(SONAME): $(LIB_OBJ) $(BUILD)/libflexid.map
 	ln -sf $(SONAME) $(BUILD)/libflexid.so
 
 $(BUILD)/flexid: $(BUILD)/cli/main.o $(CLI_OBJ) $(BUILD)/libflexid.a
-	$(CC) $(CFLAGS) -o $@ $^ $(LIB_DEPS) -ldl
+	$(CC) $(CFLAGS) -o $@ $^ $(PROG_DEPS) -ldl
 
 # ---------------------------------------------------------------- tests
 # unit tests per module; they link the static library (and look into the module's folder)
