@@ -85,11 +85,11 @@ CLI_OBJ     := $(CLI_SRC:%.c=$(BUILD)/%.o)
 SONAME      := libflexid.so.$(SOVERSION)
 FUZZ_TARGETS := arm peaks sweep spec cli
 UNIT_TESTS  := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce \
-               $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads
+               $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads $(BUILD)/test_format
 CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli
 TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
 
-.PHONY: all test bench deps deps-ci clean sanitize memcheck limits fuzz fuzzers help install uninstall \
+.PHONY: all test bench check-format deps deps-ci clean sanitize memcheck limits fuzz fuzzers help install uninstall \
         layers check-plplot
 .SECONDARY:
 all: $(BUILD)/flexid $(BUILD)/$(SONAME)
@@ -98,6 +98,7 @@ help:
 	@echo "make             build $(BUILD)/flexid and the shared library $(BUILD)/libflexid.so"
 	@echo "make test        run every test; ends with 'N passed, N failed'"
 	@echo "make bench       model evaluation, fit and command-line figures against their goals"
+	@echo "make check-format the number formatter against snprintf on 10^8 values (minutes)"
 	@echo "make deps        install the Debian packages the build and tests need (as root)"
 	@echo "make deps-ci     the same and the checking tools of CI (clang, valgrind, numpy)"
 	@echo "make install     PREFIX=$(PREFIX) DESTDIR=...: program, libraries, headers, pkg-config, man pages"
@@ -166,7 +167,7 @@ $(BUILD)/flexid: $(BUILD)/cli/main.o $(CLI_OBJ) $(BUILD)/libflexid.a
 # unit tests per module; they link the static library (and look into the module's folder)
 UNIT_LINK = $(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) $(LIB_DEPS)
 $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce $(BUILD)/test_ident \
-$(BUILD)/test_threads: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
+$(BUILD)/test_threads $(BUILD)/test_format: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
 $(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
@@ -206,6 +207,10 @@ bench: $(BUILD)/flexid $(BUILD)/bench_model $(BUILD)/bench_fit
 	$(BUILD)/bench_model
 	sh bench/bench_cli.sh $(BUILD)/flexid
 	$(BUILD)/bench_fit $(BUILD)/flexid
+
+# The number formatter against snprintf on 10^8 values of each kind (minutes; `make test` runs 10^6).
+check-format: $(BUILD)/test_format
+	$(BUILD)/test_format 100000000
 
 sanitize:
 	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp UBSAN_OPTIONS=print_stacktrace=1 \

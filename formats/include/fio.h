@@ -42,6 +42,39 @@ void fio_csv_field(FILE *fp, const char *s);
 /* The angle columns of a header after its first column: ",theta1_deg,...,thetaN_deg". */
 void fio_angle_header(FILE *fp, int njoints);
 
+/* ---------------------------------------------------------------- numbers and text out */
+
+/* A double as snprintf(buf, size, "%.*g", prec, v) and "%*.*f" (width, prec) print it, the same
+ * bytes and return value, without printf's multi-precision path: exact integer arithmetic on
+ * the significand where it fits 128 bits (every value an output of flexid holds), snprintf
+ * itself elsewhere. Thread-safe, no allocation. */
+int fio_format_g(char *buf, size_t size, double v, int prec);
+int fio_format_f(char *buf, size_t size, double v, int width, int prec);
+
+/* Text built in memory (rows, then written in one call). Ownership: data belongs to the
+ * buffer and moves when it grows; zero-initialize ({ 0 }) to start, fio_text_free to end. A
+ * failed allocation sets `failed`, later appends do nothing and fio_text_write reports it. */
+typedef struct {
+    char *data;          /* len bytes, NUL-terminated once anything was appended */
+    size_t len, cap;
+    int failed;
+} fio_text;
+
+void fio_text_free(fio_text *t);   /* NULL-safe; the buffer may be used again */
+void fio_text_put(fio_text *t, const char *s, size_t n);
+void fio_text_puts(fio_text *t, const char *s);
+void fio_text_char(fio_text *t, char c);
+/* s right-aligned in width columns (printf's %*s), left-aligned for a negative width (%-*s). */
+void fio_text_pad(fio_text *t, const char *s, int width);
+void fio_text_long(fio_text *t, long v, int width);   /* %*ld */
+void fio_text_g(fio_text *t, double v, int prec);     /* %.*g, as fio_format_g */
+void fio_text_f(fio_text *t, double v, int width, int prec);   /* %*.*f */
+/* A CSV field as fio_csv_field writes it (quoted when it holds a comma, quote or line break). */
+void fio_text_csv_field(fio_text *t, const char *s);
+/* Write the whole text to fp and empty the buffer; 0 ok, -1 a write or an earlier allocation
+ * failed. */
+int fio_text_write(fio_text *t, FILE *fp);
+
 /* ---------------------------------------------------------------- measured peaks */
 
 /* A measured-peaks CSV (config,theta1_deg..thetaN_deg,family,freq[,sigma][,lock][,mode][,unit])
