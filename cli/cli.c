@@ -50,6 +50,7 @@ static const struct {
     { CO_LOCK, { "lock", required_argument, NULL, OPT_LOCK } },
     { CO_UNIT, { "unit", required_argument, NULL, OPT_UNIT } },
     { CO_FORMAT, { "format", required_argument, NULL, OPT_FORMAT } },
+    { CO_THREADS, { "threads", required_argument, NULL, OPT_COMMON_THREADS } },
 };
 enum { NCOMMON = sizeof common_options / sizeof common_options[0], MAX_OPTIONS = 64 };
 
@@ -73,6 +74,12 @@ static int common_option(cli_model_opts *o, int id, const char *arg)
         if (strcmp(arg, "table") && strcmp(arg, "csv")) return cli_error("--format %s: expected table or csv", arg);
         o->csv = strcmp(arg, "csv") == 0;
         return 0;
+    case OPT_COMMON_THREADS: {
+        long v;
+        if (cli_parse_long("--threads", arg, 1, 64, &v)) return EXIT_USAGE;
+        o->threads = (int)v;
+        return 0;
+    }
     }
     return EXIT_USAGE;
 }
@@ -102,7 +109,8 @@ int cli_parse(int argc, char **argv, const cli_command *cmd, cli_model_opts *o, 
             fputs(cmd->usage, stderr);
             return EXIT_USAGE;
         }
-        st = c >= OPT_ARM && c < OPT_HELP ? common_option(o, c, optarg) : cmd->handle(ctx, c, optarg);
+        st = (c >= OPT_ARM && c < OPT_HELP) || c == OPT_COMMON_THREADS ? common_option(o, c, optarg)
+                                                                      : cmd->handle(ctx, c, optarg);
         if (st) return st;
     }
     int nargs = argc - optind;

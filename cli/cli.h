@@ -21,9 +21,11 @@ int cli_fail(int status, const char *fmt, ...) __attribute__((format(printf, 2, 
 /* Options common to the model commands, and which of them a command takes. */
 enum {
     CO_ARM = 1 << 0, CO_SET = 1 << 1, CO_AT = 1 << 2, CO_CONFIGS = 1 << 3, CO_LOCK = 1 << 4,
-    CO_UNIT = 1 << 5, CO_FORMAT = 1 << 6
+    CO_UNIT = 1 << 5, CO_FORMAT = 1 << 6, CO_THREADS = 1 << 7
 };
 enum { OPT_ARM = 1000, OPT_SET, OPT_AT, OPT_CONFIGS, OPT_LOCK, OPT_UNIT, OPT_FORMAT, OPT_PARAMS_IN, OPT_HELP };
+/* --threads of the commands that take CO_THREADS (fit and compare parse their own) */
+enum { OPT_COMMON_THREADS = 1100 };
 enum { CLI_MAX_SETS = 64 };
 
 typedef struct {
@@ -37,6 +39,7 @@ typedef struct {
     ident_unit unit;                   /* --unit */
     int unit_given;
     int csv;                           /* --format csv */
+    int threads;                       /* --threads, 0: not given (one per core) */
 } cli_model_opts;
 
 /* A command's options: the common ones it takes (CO_ bits), its own long options (ids from

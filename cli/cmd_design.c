@@ -124,7 +124,7 @@ static int read_configs(config_list *c, const char *path, unsigned locks)
 {
     char err[FIO_ERRLEN];
     fio_configs *in;
-    if (fio_configs_open(path, c->nj, &in, err)) return cli_error("%s", err);
+    if (fio_configs_open_stream(path, c->nj, &in, err)) return cli_error("%s", err);
     const char *id;
     double deg[FLEX_MAX_JOINTS];
     unsigned l;

@@ -3,6 +3,7 @@
  * shape across crossings, docs/model.md, "Frequencies and families"). */
 #include "cli.h"
 #include "commands.h"
+#include "parallel.h"
 #include "plot.h"
 
 #include <math.h>
@@ -47,24 +48,63 @@ static const char sweep_usage[] =
     "`--plot FILE.svg|FILE.png` draws the frequencies along the sweep, one line per track,\n"
     "coloured by family (the paper's Table 2 as a picture, crossings visible).\n";
 
+/* Configurations go through in chunks of CHUNK rows: read (and checked), evaluated by the
+ * workers, each on its own contiguous share, then printed in row order; so memory stays bounded
+ * and the output is the same whatever the number of threads. Output of a --configs file waits
+ * until the whole file has been read (bad input prints no data at all, with one reading): in
+ * memory up to MEM_OUTPUT bytes, beyond that in an unlinked temporary file. */
+enum { CHUNK = 4096, MEM_OUTPUT = 64 << 20, ERRLEN = 4608 + 128 };
+
+typedef struct freq_run_s freq_run;
+
+/* One worker: its workspace and tracker, its share's text, and for `sweep` the map from its
+ * tracker's ids to the sweep's (its share started from a fresh tracker). */
 typedef struct {
+    freq_run *r;
+    flex_ws *ws;
+    flex_tracker *tracker;
+    fio_text text;
+    int *map;                    /* local track id -> global one (0: not yet seen) */
+    int map_cap;
+    int fail_row, fail_status;   /* first failing row of the share (-1 none), its exit status */
+    char err[ERRLEN];
+} freq_worker;
+
+struct freq_run_s {
     const cli_model_opts *o;
     flex_arm *arm;
-    flex_ws *ws;
-    flex_tracker *tracker;       /* `sweep` only */
     unsigned base_locks;
     double unit;
-    int njoints, rows;
-    int ids[FLEX_MAX_COORDS];
+    int njoints, nmax, threads, sweep;
+    /* the chunk: rows, then results */
+    int n;
+    long first;                  /* global index of the chunk's first row */
+    fio_text ids;                /* NUL-separated ids */
+    int id_off[CHUNK];
+    double *deg, *x;             /* n x njoints angles (degrees); abscissa for --plot */
+    unsigned locks[CHUNK];
+    int nm[CHUNK];
+    double *freq;                /* n x nmax */
+    flex_family *fam;
+    int *track;                  /* n x nmax: the workers' ids, then the sweep's */
+    int limit;                   /* rows of the chunk that print (before the first failure) */
+    freq_worker w[CLI_MAX_THREADS];
+    /* `sweep`: the state at the end of the rows already printed, and the ids given so far */
+    flex_ws *ws;                 /* the main thread's, for the joins between shares */
+    flex_tracker *boundary;
+    int *boundary_map, boundary_map_cap, have_boundary, next_id;
+    /* output: straight to stdout, or held until the input is known to be good */
+    int hold;
+    fio_text held;
+    FILE *spill;
     /* for --plot: one entry per printed mode */
     int keep, nkept, cap;
     double *kx, *kf;
     int *kid;
     char *kfam;
-    double x;              /* abscissa of the current configuration */
-} freq_run;
+};
 
-static int keep_mode(freq_run *r, double f, int id, char fam)
+static int keep_mode(freq_run *r, double x, double f, int id, char fam)
 {
     if (r->nkept == r->cap) {
         int cap = r->cap ? 2 * r->cap : 1024;
@@ -79,7 +119,7 @@ static int keep_mode(freq_run *r, double f, int id, char fam)
         if (!kx || !kf || !kid || !kfam) return -1;
         r->cap = cap;
     }
-    r->kx[r->nkept] = r->x;
+    r->kx[r->nkept] = x;
     r->kf[r->nkept] = f;
     r->kid[r->nkept] = id;
     r->kfam[r->nkept++] = fam;
@@ -122,85 +162,382 @@ done:
     return rc;
 }
 
-static void print_header(const freq_run *r)
+static void header(const freq_run *r, fio_text *t)
 {
     if (r->o->csv) {
-        printf("config");
-        fio_angle_header(stdout, r->njoints);
-        printf(",mode,family,freq,mode_label%s\n", r->tracker ? ",track" : "");   /* track stays last */
+        fio_text_puts(t, "config");
+        for (int j = 0; j < r->njoints; j++) {
+            char name[32];
+            snprintf(name, sizeof name, ",theta%d_deg", j + 1);
+            fio_text_puts(t, name);
+        }
+        fio_text_puts(t, r->sweep ? ",mode,family,freq,mode_label,track\n" : ",mode,family,freq,mode_label\n");   /* track stays last */
     } else {
-        printf("%-10s", "config");
-        for (int j = 0; j < r->njoints; j++) printf(" %9s%d", "theta", j + 1);
-        printf(" %5s %5s %6s %14s%s\n", "mode", "label", "family", ident_unit_name(r->o->unit), r->tracker ? "  track" : "");
+        fio_text_pad(t, "config", -10);
+        for (int j = 0; j < r->njoints; j++) {
+            char name[32];
+            snprintf(name, sizeof name, "theta%d", j + 1);
+            fio_text_pad(t, name, 11);
+        }
+        fio_text_puts(t, "  mode label family ");
+        fio_text_pad(t, ident_unit_name(r->o->unit), 14);
+        fio_text_puts(t, r->sweep ? "  track\n" : "\n");
     }
 }
 
-/* Evaluate one configuration and print its modes. */
-static int run_config(freq_run *r, const char *id, const double *deg, unsigned locks)
+/* Output goes to stdout, or is held (in memory, then in the spill file) until the end. */
+static int emit(freq_run *r, fio_text *t)
 {
-    double th[FLEX_MAX_JOINTS];
-    for (int j = 0; j < r->njoints; j++) th[j] = cli_rad(deg[j]);
-    if (flex_ws_set_locks(r->ws, locks | r->base_locks) != FLEX_OK)
-        return cli_error("%s", flex_ws_errmsg(r->ws));
-    if (flex_eval(r->ws, th, r->tracker ? FLEX_WANT_SHAPES : 0) != FLEX_OK)
-        return cli_fail(EXIT_COMPUTE, "config %s: %s", id, flex_ws_errmsg(r->ws));
-    if (r->tracker && flex_tracker_step(r->tracker, r->ws, r->ids) != FLEX_OK)
-        return cli_fail(EXIT_COMPUTE, "config %s: mode tracking failed", id);
-    const double *freq = flex_freqs(r->ws);
-    const flex_family *family = flex_families(r->ws);
-    int nm = flex_nmodes(r->ws);
-    for (int m = 0; m < nm; m++) {
-        double f = freq[m] * r->unit;
-        char fam = (char)family[m], label[8] = "-";
-        int l = ident_mode_label(nm, freq, family, m);   /* T1, R2: rigid modes not counted */
-        if (l > 0 && l <= FLEX_MAX_COORDS) snprintf(label, sizeof label, "%c%d", fam == 't' ? 'T' : 'R', l);
-        if (r->keep && keep_mode(r, f, r->ids[m], fam)) return cli_error("out of memory");
-        if (r->o->csv) {
-            fio_csv_field(stdout, id);
-            for (int j = 0; j < r->njoints; j++) printf(",%.10g", deg[j]);
-            printf(",%d,%c,%.10g,%s", m + 1, fam, f, l > 0 ? label : "");
-            if (r->tracker) printf(",%d", r->ids[m]);
-            putchar('\n');
-        } else {
-            printf("%-10s", id);
-            for (int j = 0; j < r->njoints; j++) printf(" %10.4f", deg[j]);
-            printf(" %5d %5s %6c %14.6f", m + 1, label, fam, f);
-            if (r->tracker) printf("  %5d", r->ids[m]);
-            if (f < 0) printf("  unstable: growth rate %.6f", -f);
-            putchar('\n');
+    if (!r->hold) return fio_text_write(t, stdout);
+    if (!r->spill && r->held.len + t->len <= MEM_OUTPUT) {
+        fio_text_put(&r->held, t->data ? t->data : "", t->len);
+        t->len = 0;
+        return r->held.failed ? -1 : 0;
+    }
+    if (!r->spill) {
+        if (!(r->spill = tmpfile())) return -1;
+        if (fio_text_write(&r->held, r->spill)) return -1;
+    }
+    return fio_text_write(t, r->spill);
+}
+
+static int release(freq_run *r)
+{
+    if (!r->hold) return 0;
+    r->hold = 0;
+    if (!r->spill) return fio_text_write(&r->held, stdout);
+    char buf[1 << 16];
+    size_t n;
+    int bad = fflush(r->spill) != 0 || fseek(r->spill, 0, SEEK_SET) != 0;
+    while (!bad && (n = fread(buf, 1, sizeof buf, r->spill)) > 0) bad = fwrite(buf, 1, n, stdout) != n;
+    return bad || ferror(r->spill) ? -1 : 0;
+}
+
+/* ---------------------------------------------------------------- the workers */
+
+static void fail_row(freq_worker *w, int i, int status, const char *fmt, const char *a, const char *b)
+{
+    w->fail_row = i;
+    w->fail_status = status;
+    snprintf(w->err, sizeof w->err, fmt, a, b);
+}
+
+/* Evaluate the worker's share of the chunk (and track it, from a fresh tracker). */
+static void evaluate_share(void *ctx, int t)
+{
+    freq_worker *w = &((freq_run *)ctx)->w[t];
+    freq_run *r = w->r;
+    int lo, hi;
+    cli_share(r->n, r->threads, t, &lo, &hi);
+    w->fail_row = -1;
+    if (r->sweep) flex_tracker_reset(w->tracker);
+    for (int i = lo; i < hi; i++) {
+        const char *id = r->ids.data + r->id_off[i];
+        double th[FLEX_MAX_JOINTS];
+        for (int j = 0; j < r->njoints; j++) th[j] = cli_rad(r->deg[(size_t)i * (size_t)r->njoints + (size_t)j]);
+        if (flex_ws_set_locks(w->ws, r->locks[i] | r->base_locks) != FLEX_OK) {
+            fail_row(w, i, EXIT_USAGE, "%s%s", "", flex_ws_errmsg(w->ws));
+            return;
+        }
+        if (flex_eval(w->ws, th, r->sweep ? FLEX_WANT_SHAPES : 0) != FLEX_OK) {
+            fail_row(w, i, EXIT_COMPUTE, "config %s: %s", id, flex_ws_errmsg(w->ws));
+            return;
+        }
+        int *ids = &r->track[(size_t)i * (size_t)r->nmax];
+        if (r->sweep && flex_tracker_step(w->tracker, w->ws, ids) != FLEX_OK) {
+            fail_row(w, i, EXIT_COMPUTE, "config %s: %s", id, "mode tracking failed");
+            return;
+        }
+        int nm = flex_nmodes(w->ws);
+        r->nm[i] = nm;
+        memcpy(&r->freq[(size_t)i * (size_t)r->nmax], flex_freqs(w->ws), (size_t)nm * sizeof(double));
+        memcpy(&r->fam[(size_t)i * (size_t)r->nmax], flex_families(w->ws), (size_t)nm * sizeof(flex_family));
+    }
+}
+
+/* Print the worker's share of the rows before the first failure. The columns of a
+ * configuration (id, angles) are formatted once, then copied into each of its mode rows. */
+static void format_share(void *ctx, int t)
+{
+    freq_worker *w = &((freq_run *)ctx)->w[t];
+    freq_run *r = w->r;
+    int lo, hi, csv = r->o->csv;
+    cli_share(r->n, r->threads, t, &lo, &hi);
+    if (hi > r->limit) hi = r->limit;
+    fio_text prefix = { 0 };
+    for (int i = lo; i < hi; i++) {
+        const double *deg = &r->deg[(size_t)i * (size_t)r->njoints], *freq = &r->freq[(size_t)i * (size_t)r->nmax];
+        const flex_family *fam = &r->fam[(size_t)i * (size_t)r->nmax];
+        const int *ids = &r->track[(size_t)i * (size_t)r->nmax];
+        const char *id = r->ids.data + r->id_off[i];
+        prefix.len = 0;
+        if (csv) fio_text_csv_field(&prefix, id);
+        else fio_text_pad(&prefix, id, -10);
+        for (int j = 0; j < r->njoints; j++) {
+            fio_text_char(&prefix, csv ? ',' : ' ');
+            if (csv) fio_text_g(&prefix, deg[j], 10);
+            else fio_text_f(&prefix, deg[j], 10, 4);
+        }
+        for (int m = 0; m < r->nm[i]; m++) {
+            double f = freq[m] * r->unit;
+            char fc = (char)fam[m], label[16] = "";
+            int l = ident_mode_label(r->nm[i], freq, fam, m);   /* T1, R2: rigid modes not counted */
+            if (l > 0) snprintf(label, sizeof label, "%c%d", fc == 't' ? 'T' : 'R', l);
+            fio_text_put(&w->text, prefix.data, prefix.len);
+            if (csv) {
+                fio_text_char(&w->text, ',');
+                fio_text_long(&w->text, m + 1, 0);
+                fio_text_char(&w->text, ',');
+                fio_text_char(&w->text, fc);
+                fio_text_char(&w->text, ',');
+                fio_text_g(&w->text, f, 10);
+                fio_text_char(&w->text, ',');
+                fio_text_puts(&w->text, label);
+                if (r->sweep) {
+                    fio_text_char(&w->text, ',');
+                    fio_text_long(&w->text, ids[m], 0);
+                }
+            } else {
+                char famtext[2] = { fc, '\0' };
+                fio_text_char(&w->text, ' ');
+                fio_text_long(&w->text, m + 1, 5);
+                fio_text_char(&w->text, ' ');
+                fio_text_pad(&w->text, l > 0 ? label : "-", 5);
+                fio_text_char(&w->text, ' ');
+                fio_text_pad(&w->text, famtext, 6);
+                fio_text_char(&w->text, ' ');
+                fio_text_f(&w->text, f, 14, 6);
+                if (r->sweep) {
+                    fio_text_puts(&w->text, "  ");
+                    fio_text_long(&w->text, ids[m], 5);
+                }
+                if (f < 0) {
+                    fio_text_puts(&w->text, "  unstable: growth rate ");
+                    fio_text_f(&w->text, -f, 0, 6);
+                }
+            }
+            fio_text_char(&w->text, '\n');
         }
     }
-    r->rows++;
-    return EXIT_OK;
+    if (prefix.failed) w->text.failed = 1;
+    fio_text_free(&prefix);
 }
 
-/* --configs: validated completely first, so bad input prints no data at all; then streamed. */
+/* Room in a share's map for local id l; 0 ok, -1 out of memory. */
+static int map_room(freq_worker *w, int l)
+{
+    if (l < w->map_cap) return 0;
+    int cap = 2 * l + 16, *m = realloc(w->map, (size_t)cap * sizeof *m);   /* rare: sized for the share */
+    if (!m) return -1;
+    memset(m + w->map_cap, 0, (size_t)(cap - w->map_cap) * sizeof *m);
+    w->map = m;
+    w->map_cap = cap;
+    return 0;
+}
+
+/* The global id of local id `l` of a share through its map, a fresh one when first seen. */
+static int global_id(freq_run *r, freq_worker *w, int l)
+{
+    if (map_room(w, l)) return -1;
+    if (!w->map[l]) w->map[l] = ++r->next_id;
+    return w->map[l];
+}
+
+/* `sweep`: the shares' ids into the sweep's. A share's first row is tracked once more from the
+ * state at the end of the rows before it (the previous share's tracker and map), as one tracker
+ * along the whole path would have: its modes take those ids, new ones the next free ids.
+ * Tracking decides by shapes alone, so within a share the local ids are a renaming of the
+ * global ones. */
+static int join_shares(freq_run *r)
+{
+    const flex_tracker *prev = r->have_boundary ? r->boundary : NULL;
+    const int *prev_map = r->boundary_map;
+    int prev_cap = r->boundary_map_cap, rc = 0;
+    flex_tracker *step = flex_tracker_new(flex_arm_ncoords(r->arm));
+    if (!step) return -1;
+    for (int t = 0; t < r->threads && !rc; t++) {
+        freq_worker *w = &r->w[t];
+        int lo, hi, ids[FLEX_MAX_COORDS];
+        cli_share(r->n, r->threads, t, &lo, &hi);
+        if (hi > r->limit) hi = r->limit;
+        if (lo >= hi) break;
+        memset(w->map, 0, (size_t)w->map_cap * sizeof *w->map);
+        if (prev) {
+            double th[FLEX_MAX_JOINTS];
+            for (int j = 0; j < r->njoints; j++) th[j] = cli_rad(r->deg[(size_t)lo * (size_t)r->njoints + (size_t)j]);
+            if (flex_tracker_copy(step, prev) || flex_ws_set_locks(r->ws, r->locks[lo] | r->base_locks)
+                || flex_eval(r->ws, th, FLEX_WANT_SHAPES) || flex_tracker_step(step, r->ws, ids)
+                || flex_nmodes(r->ws) != r->nm[lo]) { rc = -1; break; }
+            const int *first = &r->track[(size_t)lo * (size_t)r->nmax];
+            for (int m = 0; m < r->nm[lo]; m++) {
+                int g = ids[m] < prev_cap && prev_map[ids[m]] ? prev_map[ids[m]] : ++r->next_id;
+                if (map_room(w, first[m])) { rc = -1; break; }
+                w->map[first[m]] = g;
+            }
+        }
+        for (int i = lo; i < hi && !rc; i++)
+            for (int m = 0; m < r->nm[i]; m++) {
+                int *id = &r->track[(size_t)i * (size_t)r->nmax + (size_t)m];
+                if ((*id = global_id(r, w, *id)) < 0) { rc = -1; break; }
+            }
+        prev = w->tracker;
+        prev_map = w->map;
+        prev_cap = w->map_cap;
+        /* the last share reached: keep its state for the next chunk */
+        if (hi == r->limit || t == r->threads - 1) {
+            if (prev_cap > r->boundary_map_cap) {
+                int *m = realloc(r->boundary_map, (size_t)prev_cap * sizeof *m);
+                if (!m) { rc = -1; break; }
+                r->boundary_map = m;
+                r->boundary_map_cap = prev_cap;
+            }
+            memcpy(r->boundary_map, prev_map, (size_t)prev_cap * sizeof *prev_map);
+            memset(r->boundary_map + prev_cap, 0, (size_t)(r->boundary_map_cap - prev_cap) * sizeof *prev_map);
+            if (flex_tracker_copy(r->boundary, prev)) rc = -1;
+            r->have_boundary = 1;
+            prev_map = r->boundary_map;
+            prev_cap = r->boundary_map_cap;
+        }
+    }
+    flex_tracker_free(step);
+    return rc;
+}
+
+/* Evaluate and print the chunk's rows. Returns EXIT_OK, or the status of the first failing
+ * row after printing the rows before it (the message into err). */
+static int run_chunk(freq_run *r, char *err, size_t errlen)
+{
+    int threads = r->threads;
+    if (r->n < threads) r->threads = r->n > 0 ? r->n : 1;   /* no empty shares */
+    cli_run_parallel(r->threads, evaluate_share, r);
+    int rc = EXIT_OK;
+    r->limit = r->n;
+    for (int t = 0; t < r->threads; t++)
+        if (r->w[t].fail_row >= 0) {
+            r->limit = r->w[t].fail_row;
+            rc = r->w[t].fail_status;
+            snprintf(err, errlen, "%s", r->w[t].err);
+            break;
+        }
+    if (r->sweep && join_shares(r)) {
+        if (rc == EXIT_OK) snprintf(err, errlen, "mode tracking failed (out of memory?)");
+        rc = EXIT_COMPUTE;
+        r->limit = 0;
+    }
+    for (int i = 0; r->keep && i < r->limit; i++)
+        for (int m = 0; m < r->nm[i]; m++)
+            if (keep_mode(r, r->x[i], r->freq[(size_t)i * (size_t)r->nmax + (size_t)m] * r->unit,
+                          r->track[(size_t)i * (size_t)r->nmax + (size_t)m], (char)r->fam[(size_t)i * (size_t)r->nmax + (size_t)m])) {
+                snprintf(err, errlen, "out of memory");
+                return EXIT_USAGE;
+            }
+    cli_run_parallel(r->threads, format_share, r);
+    for (int t = 0; t < r->threads; t++)
+        if (emit(r, &r->w[t].text)) {
+            snprintf(err, errlen, "writing the output failed");
+            r->threads = threads;
+            return EXIT_USAGE;
+        }
+    r->first += r->n;
+    r->n = 0;
+    r->ids.len = 0;
+    r->threads = threads;
+    return rc;
+}
+
+/* Add a row to the chunk. */
+static void add_row(freq_run *r, const char *id, const double *deg, unsigned locks, double x)
+{
+    int i = r->n++;
+    r->id_off[i] = (int)r->ids.len;
+    fio_text_put(&r->ids, id, strlen(id) + 1);
+    memcpy(&r->deg[(size_t)i * (size_t)r->njoints], deg, (size_t)r->njoints * sizeof *deg);
+    r->locks[i] = locks;
+    r->x[i] = x;
+}
+
+static int setup(freq_run *r)
+{
+    r->nmax = flex_arm_ncoords(r->arm);
+    r->deg = malloc((size_t)CHUNK * (size_t)r->njoints * sizeof *r->deg);
+    r->x = malloc(CHUNK * sizeof *r->x);
+    r->freq = malloc((size_t)CHUNK * (size_t)r->nmax * sizeof *r->freq);
+    r->fam = malloc((size_t)CHUNK * (size_t)r->nmax * sizeof *r->fam);
+    r->track = calloc((size_t)CHUNK * (size_t)r->nmax, sizeof *r->track);
+    if (!r->deg || !r->x || !r->freq || !r->fam || !r->track) return -1;
+    r->ws = flex_ws_new(r->arm);
+    if (!r->ws) return -1;
+    if (r->sweep && !(r->boundary = flex_tracker_new(r->nmax))) return -1;
+    for (int t = 0; t < r->threads; t++) {
+        freq_worker *w = &r->w[t];
+        w->r = r;
+        if (!(w->ws = flex_ws_new(r->arm))) return -1;
+        if (r->sweep) {
+            w->map_cap = (CHUNK / r->threads + 2) * r->nmax + 1;
+            if (!(w->tracker = flex_tracker_new(r->nmax)) || !(w->map = calloc((size_t)w->map_cap, sizeof *w->map)))
+                return -1;
+        }
+    }
+    return 0;
+}
+
+static void teardown(freq_run *r)
+{
+    for (int t = 0; t < CLI_MAX_THREADS; t++) {
+        flex_ws_free(r->w[t].ws);
+        flex_tracker_free(r->w[t].tracker);
+        free(r->w[t].map);
+        fio_text_free(&r->w[t].text);
+    }
+    free(r->deg);
+    free(r->x);
+    free(r->freq);
+    free(r->fam);
+    free(r->track);
+    free(r->boundary_map);
+    flex_tracker_free(r->boundary);
+    flex_ws_free(r->ws);
+    fio_text_free(&r->ids);
+    fio_text_free(&r->held);
+    if (r->spill) fclose(r->spill);
+    free(r->kx);
+    free(r->kf);
+    free(r->kid);
+    free(r->kfam);
+}
+
+/* --configs: read once, in chunks; the output is held until the file has been read to its
+ * end, so bad input prints no data at all. After a computation fails the rest of the file is
+ * still checked: bad input wins (exit 2, no data); otherwise the rows before the failure print
+ * and the failure is reported. */
 static int run_configs_file(freq_run *r)
 {
-    char err[FIO_ERRLEN];
+    char err[FIO_ERRLEN], cerr[ERRLEN] = "";
     fio_configs *in;
-    if (fio_configs_open(r->o->configs, r->njoints, &in, err)) return cli_error("%s", err);
-    int rc = EXIT_OK;
-    for (int pass = 0; pass < 2 && rc == EXIT_OK; pass++) {
-        if (pass == 1) {
-            if (fio_configs_rewind(in, err)) { rc = cli_error("%s", err); break; }
-            print_header(r);
-        }
-        int nrows = 0, got;
-        const char *id;
-        double deg[FLEX_MAX_JOINTS];
-        unsigned locks;
-        while (rc == EXIT_OK && (got = fio_configs_next(in, &id, deg, &locks, err)) == 1) {
-            nrows++;
-            r->x = nrows;
-            if (pass == 1) rc = run_config(r, id, deg, locks);
-        }
-        if (rc == EXIT_OK && got < 0) rc = cli_error("%s", err);
-        if (rc == EXIT_OK && nrows == 0) rc = cli_error("%s: no configurations (header only)",
-                                                        strcmp(r->o->configs, "-") ? r->o->configs : "<stdin>");
+    if (fio_configs_open_stream(r->o->configs, r->njoints, &in, err)) return cli_error("%s", err);
+    r->hold = 1;
+    fio_text t = { 0 };
+    header(r, &t);
+    int rc = emit(r, &t) ? cli_error("out of memory") : EXIT_OK, failed = EXIT_OK, got;
+    fio_text_free(&t);
+    long nrows = 0;
+    const char *id;
+    double deg[FLEX_MAX_JOINTS];
+    unsigned locks;
+    while (rc == EXIT_OK && (got = fio_configs_next(in, &id, deg, &locks, err)) == 1) {
+        nrows++;
+        if (failed) continue;   /* only checking the rest */
+        add_row(r, id, deg, locks, (double)nrows);
+        if (r->n == CHUNK) failed = run_chunk(r, cerr, sizeof cerr);
     }
+    if (rc == EXIT_OK && got < 0) rc = cli_error("%s", err);
+    if (rc == EXIT_OK && nrows == 0) rc = cli_error("%s: no configurations (header only)",
+                                                    strcmp(r->o->configs, "-") ? r->o->configs : "<stdin>");
+    if (rc == EXIT_OK && !failed && r->n > 0) failed = run_chunk(r, cerr, sizeof cerr);
     fio_configs_close(in);
-    return rc;
+    if (rc != EXIT_OK) return rc;
+    if (release(r)) return cli_error("writing the output failed");
+    return failed ? cli_fail(failed, "%s", cerr) : EXIT_OK;
 }
 
 typedef struct {
@@ -234,7 +571,7 @@ static int freq_main(int argc, char **argv, int path)
     };
     const cli_command cmd = {
         path ? "sweep" : "freq", path ? sweep_usage : freq_usage,
-        CO_ARM | CO_SET | CO_CONFIGS | CO_LOCK | CO_UNIT | CO_FORMAT | (path ? 0 : CO_AT),
+        CO_ARM | CO_SET | CO_CONFIGS | CO_LOCK | CO_UNIT | CO_FORMAT | CO_THREADS | (path ? 0 : CO_AT),
         path ? path_options : NULL, path_option, 0, 0
     };
     cli_model_opts o;
@@ -251,57 +588,62 @@ static int freq_main(int argc, char **argv, int path)
         return cli_error("freq: give exactly one of --at or --configs (see flexid freq --help)");
     }
 
-    freq_run r = { .o = &o, .keep = plot != NULL };
+    freq_run *r = calloc(1, sizeof *r);   /* large: the chunk's tables and the workers */
+    if (!r) return cli_error("out of memory");
+    r->o = &o;
+    r->keep = plot != NULL;
+    r->sweep = path;
     int rc = EXIT_OK;
-    char xlabel[96] = "configuration (row of the --configs file)";
-    if (!(r.arm = cli_load_arm(&o))) return EXIT_USAGE;
-    r.njoints = flex_arm_njoints(r.arm);
-    r.unit = cli_unit_factor(&o, r.arm);
-    if (o.lock && fio_parse_locks(o.lock, r.njoints, &r.base_locks, err, sizeof err)) {
+    char xlabel[96] = "configuration (row of the --configs file)", cerr[ERRLEN] = "";
+    if (!(r->arm = cli_load_arm(&o))) { free(r); return EXIT_USAGE; }
+    r->njoints = flex_arm_njoints(r->arm);
+    r->unit = cli_unit_factor(&o, r->arm);
+    r->threads = o.at ? 1 : o.threads > 0 ? o.threads : cli_default_threads();
+    if (o.lock && fio_parse_locks(o.lock, r->njoints, &r->base_locks, err, sizeof err)) {
         rc = cli_error("--lock %s", err);
         goto done;
     }
-    r.ws = flex_ws_new(r.arm);
-    if (path) r.tracker = flex_tracker_new(flex_arm_ncoords(r.arm));
-    if (!r.ws || (path && !r.tracker)) { rc = cli_error("out of memory"); goto done; }
+    if (setup(r)) { rc = cli_error("out of memory"); goto done; }
 
     double a[FLEX_MAX_JOINTS], b[FLEX_MAX_JOINTS];
     long n = 0;
+    fio_text t = { 0 };
     if (o.at) {
-        if (cli_parse_angles(o.at, r.njoints, a, err, sizeof err)) { rc = cli_error("--at %s", err); goto done; }
-        print_header(&r);
-        rc = run_config(&r, "at", a, 0);
+        if (cli_parse_angles(o.at, r->njoints, a, err, sizeof err)) { rc = cli_error("--at %s", err); goto done; }
+        header(r, &t);
+        add_row(r, "at", a, 0, 1);
+        if (emit(r, &t)) rc = cli_error("writing the output failed");
+        else if ((rc = run_chunk(r, cerr, sizeof cerr))) rc = cli_fail(rc, "%s", cerr);
     } else if (o.configs) {
-        rc = run_configs_file(&r);
+        rc = run_configs_file(r);
     } else {
         if ((rc = cli_parse_long("--steps", steps, 2, 1000000, &n))) goto done;
-        if (cli_parse_angles(from, r.njoints, a, err, sizeof err)) { rc = cli_error("--from %s", err); goto done; }
-        if (cli_parse_angles(to, r.njoints, b, err, sizeof err)) { rc = cli_error("--to %s", err); goto done; }
-        print_header(&r);
+        if (cli_parse_angles(from, r->njoints, a, err, sizeof err)) { rc = cli_error("--from %s", err); goto done; }
+        if (cli_parse_angles(to, r->njoints, b, err, sizeof err)) { rc = cli_error("--to %s", err); goto done; }
+        header(r, &t);
+        if (emit(r, &t)) { rc = cli_error("writing the output failed"); goto done; }
         int moving = -1, nmoving = 0;   /* one joint moving: plot against its angle */
-        for (int j = 0; j < r.njoints; j++)
+        for (int j = 0; j < r->njoints; j++)
             if (a[j] != b[j]) { moving = j; nmoving++; }
         if (nmoving == 1) snprintf(xlabel, sizeof xlabel, "theta%d [deg]", moving + 1);
         else snprintf(xlabel, sizeof xlabel, "configuration, from (%s) to (%s) deg", from, to);
         for (long i = 0; i < n && rc == EXIT_OK; i++) {
             double deg[FLEX_MAX_JOINTS], s = (double)i / (double)(n - 1);
             char id[24];
-            for (int j = 0; j < r.njoints; j++) deg[j] = a[j] + s * (b[j] - a[j]);
-            r.x = nmoving == 1 ? deg[moving] : (double)(i + 1);
+            for (int j = 0; j < r->njoints; j++) deg[j] = a[j] + s * (b[j] - a[j]);
             snprintf(id, sizeof id, "%ld", i + 1);
-            rc = run_config(&r, id, deg, 0);
+            add_row(r, id, deg, 0, nmoving == 1 ? deg[moving] : (double)(i + 1));
+            if ((r->n == CHUNK || i == n - 1) && (rc = run_chunk(r, cerr, sizeof cerr))) rc = cli_fail(rc, "%s", cerr);
         }
     }
-    if (rc == EXIT_OK && plot && plot_path(&r, plot, xlabel, err, sizeof err)) rc = cli_error("--plot %s", err);
+    fio_text_free(&t);
+    if (rc == EXIT_OK && r->ids.failed) rc = cli_error("out of memory");
+    if (rc == EXIT_OK && plot && plot_path(r, plot, xlabel, err, sizeof err)) rc = cli_error("--plot %s", err);
     if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the output failed");
 done:
-    free(r.kx);
-    free(r.kf);
-    free(r.kid);
-    free(r.kfam);
-    flex_tracker_free(r.tracker);
-    flex_ws_free(r.ws);
-    flex_arm_free(r.arm);
+    teardown(r);
+    flex_arm_free(r->arm);
+    free(r);
     return rc;
 }
 

@@ -226,7 +226,7 @@ int cmd_simulate(int argc, char **argv)
     ident_sim *sim = ident_sim_new(arm, seed, noise, families, locks);
     fio_configs *at = NULL;
     if (!sim) { rc = cli_error("out of memory"); goto finish; }
-    if (a.at_configs && fio_configs_open(a.at_configs, nj, &at, err)) { rc = cli_error("%s", err); ident_sim_free(sim); goto finish; }
+    if (a.at_configs && fio_configs_open_stream(a.at_configs, nj, &at, err)) { rc = cli_error("%s", err); ident_sim_free(sim); goto finish; }
     for (long i = 0; (at || i < nconf) && rc == EXIT_OK; i++) {
         double deg[FLEX_MAX_JOINTS];
         ident_peak pk[FLEX_MAX_COORDS];

@@ -1,7 +1,7 @@
 /* configs_csv.c: configuration lists (docs/file-formats.md): config,theta1_deg..thetaN_deg and
- * an optional lock column, streamed row by row. Standard input is kept in a temporary file so
- * that a list can be checked completely before any output, then read again; messages still
- * name it <stdin>. */
+ * an optional lock column, streamed row by row. fio_configs_open keeps standard input in a
+ * temporary file so that a list can be read again (rewind); messages still name it <stdin>.
+ * fio_configs_open_stream reads once and keeps nothing. */
 #include "formats_impl.h"
 #include "csvread.h"
 
@@ -33,14 +33,14 @@ static fio_status read_header(fio_configs *c, char *msg)
     return FIO_OK;
 }
 
-fio_status fio_configs_open(const char *path, int njoints, fio_configs **out, char *msg)
+static fio_status open_configs(const char *path, int njoints, int keep_stdin, fio_configs **out, char *msg)
 {
     char err[FIO_ERRLEN], tmp[64] = "";
     *out = NULL;
     fio_configs *c = calloc(1, sizeof *c);
     if (!c) { if (msg) snprintf(msg, FIO_ERRLEN, "%s: out of memory", path); return FIO_ENOMEM; }
     c->njoints = njoints;
-    if (strcmp(path, "-") == 0) {   /* standard input cannot be read twice: keep a copy */
+    if (keep_stdin && strcmp(path, "-") == 0) {   /* standard input cannot be read twice: keep a copy */
         const char *dir = getenv("TMPDIR");
         if (!dir || !*dir || strlen(dir) > 40) dir = "/tmp";
         snprintf(tmp, sizeof tmp, "%s/flexid-configs-XXXXXX", dir);
@@ -71,6 +71,16 @@ fio_status fio_configs_open(const char *path, int njoints, fio_configs **out, ch
     if (st) { fio_configs_close(c); return st; }
     *out = c;
     return FIO_OK;
+}
+
+fio_status fio_configs_open(const char *path, int njoints, fio_configs **out, char *msg)
+{
+    return open_configs(path, njoints, 1, out, msg);
+}
+
+fio_status fio_configs_open_stream(const char *path, int njoints, fio_configs **out, char *msg)
+{
+    return open_configs(path, njoints, 0, out, msg);
 }
 
 void fio_configs_close(fio_configs *c)

@@ -122,7 +122,7 @@ static int read_line(csvr *r, size_t *len)
 {
     size_t n = 0;
     int c;
-    while ((c = getc(r->fp)) != EOF) {
+    while ((c = getc_unlocked(r->fp)) != EOF) {   /* one reader per stream: no lock per byte */
         if (n == MAX_LINE) return -1;
         r->line[n++] = (char)c;
         if (c == '\n') break;

@@ -225,7 +225,7 @@ static int reserve(fio_text *t, size_t more)
 
 void fio_text_put(fio_text *t, const char *s, size_t n)
 {
-    if (reserve(t, n)) return;
+    if (t->len + n + 1 > t->cap && reserve(t, n)) return;
     memcpy(t->data + t->len, s, n);
     t->len += n;
     t->data[t->len] = '\0';
@@ -233,7 +233,12 @@ void fio_text_put(fio_text *t, const char *s, size_t n)
 
 void fio_text_puts(fio_text *t, const char *s) { fio_text_put(t, s, strlen(s)); }
 
-void fio_text_char(fio_text *t, char c) { fio_text_put(t, &c, 1); }
+void fio_text_char(fio_text *t, char c)
+{
+    if (t->len + 2 > t->cap && reserve(t, 1)) return;
+    t->data[t->len++] = c;
+    t->data[t->len] = '\0';
+}
 
 void fio_text_pad(fio_text *t, const char *s, int width)
 {
@@ -261,7 +266,7 @@ void fio_text_long(fio_text *t, long v, int width)
 /* Formatted numbers go straight into the buffer; only a rare fallback needs more than 64. */
 void fio_text_g(fio_text *t, double v, int prec)
 {
-    if (reserve(t, 64)) return;
+    if (t->len + 65 > t->cap && reserve(t, 64)) return;
     int n = fio_format_g(t->data + t->len, t->cap - t->len, v, prec);
     if (n >= 0 && (size_t)n >= t->cap - t->len) {
         if (reserve(t, (size_t)n)) return;
@@ -272,7 +277,7 @@ void fio_text_g(fio_text *t, double v, int prec)
 
 void fio_text_f(fio_text *t, double v, int width, int prec)
 {
-    if (reserve(t, 96)) return;
+    if (t->len + 97 > t->cap && reserve(t, 96)) return;
     int n = fio_format_f(t->data + t->len, t->cap - t->len, v, width, prec);
     if (n >= 0 && (size_t)n >= t->cap - t->len) {
         if (reserve(t, (size_t)n)) return;

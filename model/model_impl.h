@@ -164,11 +164,36 @@ double flex_tangential_share(const flex_ws *ws, const double *phi);
  * with `want_model` also the reduced mass ma (r x r), stiffness kc (r x r) and the map
  * t (nb x r) from reduced to block coordinates. scratch holds flex_reduce_doubles(nb) doubles
  * and iscratch flex_reduce_ints(nb) ints. On failure a message into msg. */
+/* The dense kernels of the reduction, LAPACK's calling conventions (column-major, lower
+ * triangles, info: 0 ok, < 0 a bad argument, > 0 the routine's own failure): dpstrf, dtrtrs
+ * with L^T, dpotrf, dpotrs, dsygst (itype 1), dsyev. Work: 2 n for pstrf, n x n for sygst,
+ * (64 n + 64) for syev. */
+typedef struct {
+    const char *name;
+    int (*pstrf)(int n, double *a, int lda, int *piv, int *rank, double tol, double *work);
+    int (*trsm_lt)(int n, int nrhs, const double *l, int ldl, double *b, int ldb);
+    int (*potrf)(int n, double *a, int lda);
+    int (*potrs)(int n, int nrhs, const double *l, int ldl, double *b, int ldb);
+    int (*sygst)(int n, double *a, int lda, const double *l, int ldl, double *work);
+    int (*syev)(int vectors, int n, double *a, int lda, double *w, double *work);
+} flex_linalg;
+/* LAPACK (reduce.c), the reference; straight loops for small blocks (smallblas.c). */
+extern const flex_linalg flex_linalg_lapack, flex_linalg_small;
+/* Blocks up to this many coordinates use the small-block kernels (bench/bench_model.c
+ * measures the crossover). */
+enum { FLEX_SMALL_BLOCK = 16 };
+
 size_t flex_reduce_doubles(int nb);
 size_t flex_reduce_ints(int nb);
 flex_status flex_reduce(int nb, const double *m, const double *k, const int *cls, double mtol,
                         int want_vectors, int want_model, int *r, double *lambda, int *kept_class,
                         double *vec, double *ma, double *kc, double *t, double *scratch,
                         int *iscratch, char *msg);
+/* The same with the given kernels (flex_reduce: the small ones up to FLEX_SMALL_BLOCK, falling
+ * back to LAPACK; tests compare the two). */
+flex_status flex_reduce_with(const flex_linalg *la, int nb, const double *m, const double *k, const int *cls,
+                             double mtol, int want_vectors, int want_model, int *r, double *lambda,
+                             int *kept_class, double *vec, double *ma, double *kc, double *t, double *scratch,
+                             int *iscratch, char *msg);
 
 #endif

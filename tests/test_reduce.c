@@ -3,7 +3,9 @@
  * definite; when M is singular, the full pencil itself (a condensed mode satisfies
  * K phi = lambda M phi exactly, since its massless part is in static balance), mass
  * normalization, the reduced model against T^T M T and T^T K T; random and hand-made matrices,
- * rank-deficient and structurally massless ones; deterministic bits. */
+ * rank-deficient and structurally massless ones; deterministic bits. The small-block kernels
+ * (model/smallblas.c) against LAPACK's, kernel by kernel and through the whole reduction, on
+ * random definite and rank-deficient matrices, to 1e-12 relative. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -226,6 +228,186 @@ static void test_all_massless(void **state)
     assert_int_equal(red.r, 0);
 }
 
+/* ---------------------------------------------------------------- small-block kernels */
+
+static double max_abs(int n, const double *a)
+{
+    double m = 0;
+    for (int i = 0; i < n; i++) m = fmax(m, fabs(a[i]));
+    return m;
+}
+
+/* A random symmetric positive semi-definite n x n of the given rank, scaled by 10^(+-3). */
+static void random_psd(int n, int rank, double *a)
+{
+    double b[NMAX * NMAX];
+    random_matrix(n, rank, b);
+    gram(n, rank, b, rank == n ? 0.05 : 0, a);
+    double scale = pow(10, 6 * uniform() - 3);
+    for (int i = 0; i < n * n; i++) a[i] *= scale;
+}
+
+static void test_kernel_pstrf(void **state)
+{
+    (void)state;
+    for (int trial = 0; trial < 200; trial++) {
+        int n = 1 + trial % NMAX, rank = trial % 3 == 0 || n == 1 ? n : 1 + trial % (n - 1);
+        double a[NMAX * NMAX], x[NMAX * NMAX], y[NMAX * NMAX], work[2 * NMAX];
+        int px[NMAX], py[NMAX], rx, ry;
+        random_psd(n, rank, a);
+        double tol = 1e-10 * max_abs(n * n, a);
+        memcpy(x, a, sizeof x);
+        memcpy(y, a, sizeof y);
+        set_ctx("pstrf n = %d, rank %d, trial %d", n, rank, trial);
+        int ix = flex_linalg_small.pstrf(n, x, n, px, &rx, tol, work);
+        int iy = flex_linalg_lapack.pstrf(n, y, n, py, &ry, tol, work);
+        EXPECT(ix == iy && rx == ry, "info %d rank %d, LAPACK info %d rank %d", ix, rx, iy, ry);
+        EXPECT(rx == rank, "rank %d of %d", rx, rank);
+        for (int i = 0; i < n; i++) EXPECT(px[i] == py[i], "pivot %d: %d, LAPACK %d", i, px[i], py[i]);
+        double lmax = 0;   /* the computed columns of L */
+        for (int j = 0; j < rx; j++)
+            for (int i = j; i < n; i++) lmax = fmax(lmax, fabs(y[i + n * j]));
+        for (int j = 0; j < rx; j++)
+            for (int i = j; i < n; i++)
+                EXPECT(fabs(x[i + n * j] - y[i + n * j]) <= 1e-12 * lmax, "L[%d,%d] %.17g, LAPACK %.17g", i, j,
+                       x[i + n * j], y[i + n * j]);
+        end_test();
+    }
+}
+
+static void test_kernel_cholesky_and_solves(void **state)
+{
+    (void)state;
+    for (int trial = 0; trial < 200; trial++) {
+        int n = 1 + trial % NMAX, nrhs = 1 + trial % 4;
+        double a[NMAX * NMAX], x[NMAX * NMAX], y[NMAX * NMAX], bx[NMAX * 4], by[NMAX * 4], c[NMAX * NMAX],
+            d[NMAX * NMAX], work[NMAX * NMAX];
+        random_psd(n, n, a);
+        random_matrix(n, nrhs, bx);
+        memcpy(by, bx, sizeof by);
+        memcpy(x, a, sizeof x);
+        memcpy(y, a, sizeof y);
+        set_ctx("potrf/potrs/trsm/sygst n = %d, trial %d", n, trial);
+        EXPECT(flex_linalg_small.potrf(n, x, n) == 0 && flex_linalg_lapack.potrf(n, y, n) == 0, "potrf failed");
+        double lmax = 0;
+        for (int j = 0; j < n; j++)
+            for (int i = j; i < n; i++) lmax = fmax(lmax, fabs(y[i + n * j]));
+        for (int j = 0; j < n; j++)
+            for (int i = j; i < n; i++)
+                EXPECT(fabs(x[i + n * j] - y[i + n * j]) <= 1e-12 * lmax, "L[%d,%d] %.17g / %.17g", i, j, x[i + n * j],
+                       y[i + n * j]);
+        EXPECT(flex_linalg_small.potrs(n, nrhs, y, n, bx, n) == 0 && flex_linalg_lapack.potrs(n, nrhs, y, n, by, n) == 0,
+               "potrs failed");
+        /* both solve A x = b: compare the residuals' scale, then the solutions to the
+         * condition number's allowance of a random definite matrix (tens to thousands) */
+        double smax = max_abs(n * nrhs, by);
+        for (int i = 0; i < n * nrhs; i++)
+            EXPECT(fabs(bx[i] - by[i]) <= 1e-12 * smax, "potrs x[%d] %.17g / %.17g", i, bx[i], by[i]);
+        random_matrix(n, nrhs, bx);
+        memcpy(by, bx, sizeof by);
+        EXPECT(flex_linalg_small.trsm_lt(n, nrhs, y, n, bx, n) == 0 && flex_linalg_lapack.trsm_lt(n, nrhs, y, n, by, n) == 0,
+               "trsm failed");
+        smax = max_abs(n * nrhs, by);
+        for (int i = 0; i < n * nrhs; i++)
+            EXPECT(fabs(bx[i] - by[i]) <= 1e-12 * smax, "trsm x[%d] %.17g / %.17g", i, bx[i], by[i]);
+        /* L^-1 S L^-T of a random symmetric S: LAPACK fills the lower triangle */
+        random_matrix(n, n, c);
+        for (int j = 0; j < n; j++)
+            for (int i = 0; i < j; i++) c[i + n * j] = c[j + n * i];
+        memcpy(d, c, sizeof d);
+        EXPECT(flex_linalg_small.sygst(n, c, n, y, n, work) == 0 && flex_linalg_lapack.sygst(n, d, n, y, n, work) == 0,
+               "sygst failed");
+        double cmax = 0;
+        for (int j = 0; j < n; j++)
+            for (int i = j; i < n; i++) cmax = fmax(cmax, fabs(d[i + n * j]));
+        for (int j = 0; j < n; j++)
+            for (int i = j; i < n; i++)
+                EXPECT(fabs(c[i + n * j] - d[i + n * j]) <= 1e-12 * cmax, "sygst [%d,%d] %.17g / %.17g", i, j,
+                       c[i + n * j], d[i + n * j]);
+        end_test();
+    }
+}
+
+static void test_kernel_syev(void **state)
+{
+    (void)state;
+    for (int trial = 0; trial < 300; trial++) {
+        int n = 1 + trial % NMAX, kind = trial % 3;
+        double a[NMAX * NMAX], x[NMAX * NMAX], y[NMAX * NMAX], wx[NMAX], wy[NMAX], work[64 * NMAX + 64];
+        if (kind == 0) random_psd(n, n, a);                          /* definite */
+        else if (kind == 1) random_psd(n, 1 + trial % n, a);         /* semi-definite: zero eigenvalues */
+        else {                                                       /* indefinite */
+            random_matrix(n, n, a);
+            for (int j = 0; j < n; j++)
+                for (int i = 0; i < j; i++) a[i + n * j] = a[j + n * i];
+        }
+        memcpy(x, a, sizeof x);
+        memcpy(y, a, sizeof y);
+        set_ctx("syev n = %d, kind %d, trial %d", n, kind, trial);
+        EXPECT(flex_linalg_small.syev(1, n, x, n, wx, work) == 0, "Jacobi did not converge");
+        EXPECT(flex_linalg_lapack.syev(1, n, y, n, wy, work) == 0, "dsyev failed");
+        double wmax = max_abs(n, wy), amax = max_abs(n * n, a);
+        for (int i = 0; i < n; i++) EXPECT(fabs(wx[i] - wy[i]) <= 1e-12 * wmax, "w[%d] %.17g, LAPACK %.17g", i, wx[i], wy[i]);
+        for (int m = 0; m < n; m++) {   /* A v = w v, V^T V = I */
+            double res = 0;
+            for (int i = 0; i < n; i++) {
+                double s = -wx[m] * x[i + n * m];
+                for (int j = 0; j < n; j++) s += (i >= j ? a[i + n * j] : a[j + n * i]) * x[j + n * m];
+                res = fmax(res, fabs(s));
+            }
+            EXPECT(res <= 1e-12 * n * amax, "mode %d: |A v - w v| = %.3g of %.3g", m, res, amax);
+            for (int l = 0; l <= m; l++) {
+                double dot = 0;
+                for (int i = 0; i < n; i++) dot += x[i + n * m] * x[i + n * l];
+                EXPECT(fabs(dot - (l == m)) <= 1e-12 * n, "v%d . v%d = %.17g", m, l, dot);
+            }
+        }
+        double w2[NMAX];   /* eigenvalues only: the same values, and the same bits twice */
+        memcpy(x, a, sizeof x);
+        EXPECT(flex_linalg_small.syev(0, n, x, n, w2, work) == 0, "Jacobi (values only) did not converge");
+        EXPECT(memcmp(w2, wx, (size_t)n * sizeof *wx) == 0, "values with and without vectors differ");
+        end_test();
+    }
+}
+
+/* The whole reduction on both tables: the same kept rank and eigenvalues to 1e-12 of the
+ * largest, definite and rank-deficient M; deterministic. */
+static void test_reduce_small_against_lapack(void **state)
+{
+    (void)state;
+    static double scratch[1 << 16];
+    static int iscratch[1 << 10];
+    int cls[NMAX];
+    for (int i = 0; i < NMAX; i++) cls[i] = i % 2 ? CLASS_T : CLASS_R;   /* mixed: vectors too */
+    for (int trial = 0; trial < 200; trial++) {
+        int n = 1 + trial % NMAX, rank = trial % 2 || n == 1 ? n : 1 + trial % (n - 1);
+        double m[NMAX * NMAX], k[NMAX * NMAX];
+        random_psd(n, rank, m);
+        random_psd(n, n, k);
+        double mmax = max_abs(n * n, m);
+        reduced x, y, z;
+        memset(&x, 0, sizeof x);
+        memset(&z, 0, sizeof z);
+        char msg[FLEX_ERRLEN];
+        set_ctx("reduce n = %d, rank of M %d, trial %d", n, rank, trial);
+        int vectors = trial % 3 == 0;
+        flex_status sx = flex_reduce_with(&flex_linalg_small, n, m, k, cls, 1e-10 * mmax, vectors, vectors, &x.r, x.lambda,
+                                          &x.kept_class, x.vec, x.ma, x.kc, x.t, scratch, iscratch, msg);
+        flex_status sy = flex_reduce_with(&flex_linalg_lapack, n, m, k, cls, 1e-10 * mmax, vectors, vectors, &y.r,
+                                          y.lambda, &y.kept_class, y.vec, y.ma, y.kc, y.t, scratch, iscratch, msg);
+        flex_status sz = flex_reduce_with(&flex_linalg_small, n, m, k, cls, 1e-10 * mmax, vectors, vectors, &z.r, z.lambda,
+                                          &z.kept_class, z.vec, z.ma, z.kc, z.t, scratch, iscratch, msg);
+        EXPECT(sx == FLEX_OK && sy == FLEX_OK && sz == FLEX_OK, "status %d / %d", sx, sy);
+        EXPECT(x.r == y.r && x.r == rank, "kept %d, LAPACK %d, rank %d", x.r, y.r, rank);
+        double lmax = max_abs(y.r, y.lambda);
+        for (int i = 0; i < x.r && i < y.r; i++)
+            EXPECT(fabs(x.lambda[i] - y.lambda[i]) <= 1e-12 * lmax, "lambda[%d] %.17g, LAPACK %.17g", i, x.lambda[i],
+                   y.lambda[i]);
+        EXPECT(memcmp(x.lambda, z.lambda, sizeof x.lambda) == 0, "two runs differ");
+        end_test();
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -234,6 +416,10 @@ int main(void)
         cmocka_unit_test(test_massless_node_closed_form),
         cmocka_unit_test(test_classes_and_determinism),
         cmocka_unit_test(test_all_massless),
+        cmocka_unit_test(test_kernel_pstrf),
+        cmocka_unit_test(test_kernel_cholesky_and_solves),
+        cmocka_unit_test(test_kernel_syev),
+        cmocka_unit_test(test_reduce_small_against_lapack),
     };
     return cmocka_run_group_tests_name("reduce", tests, NULL, NULL);
 }

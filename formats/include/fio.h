@@ -94,6 +94,8 @@ fio_status fio_read_sweep(const char *path, ident_unit unit, ident_sweep **out, 
 typedef struct fio_configs_s fio_configs;
 
 fio_status fio_configs_open(const char *path, int njoints, fio_configs **out, char *msg);
+/* The same for one pass: standard input is not copied, so fio_configs_rewind fails on it. */
+fio_status fio_configs_open_stream(const char *path, int njoints, fio_configs **out, char *msg);
 void fio_configs_close(fio_configs *c);
 /* The next row: 1 a row (id, deg[njoints], locks), 0 the end, a negative status on a bad row
  * (message). id points into the stream until the next call. */
