@@ -127,17 +127,27 @@ static int small_potrs(int n, int nrhs, const double *l, int ldl, double *b, int
 }
 
 /* A <- L^-1 A L^-T (dsygst, itype 1, lower; A symmetric, its lower triangle is used and the
- * whole of it returned). work: n x n. */
+ * whole of it returned). W = L^-1 A by forward substitution, then C = L^-1 W^T column by
+ * column, where the rows above the diagonal are already known by symmetry. work: n x n. */
 static int small_sygst(int n, double *a, int lda, const double *l, int ldl, double *work)
 {
-    for (int j = 0; j < n; j++)   /* the symmetric A in full, transposed into work: W = A */
-        for (int i = 0; i < n; i++) work[i + n * j] = i >= j ? A(i, j) : A(j, i);
-    trsm_ln(n, n, l, ldl, work, n);              /* W = L^-1 A */
-    for (int j = 0; j < n; j++)                  /* A = W^T = A L^-T */
-        for (int i = 0; i < n; i++) A(i, j) = work[j + n * i];
-    trsm_ln(n, n, l, ldl, a, lda);               /* A = L^-1 A L^-T */
-    for (int j = 0; j < n; j++)                  /* symmetric up to roundoff: average the halves */
-        for (int i = j + 1; i < n; i++) A(i, j) = A(j, i) = 0.5 * (A(i, j) + A(j, i));
+    double inv[FLEX_MAX_COORDS];
+    for (int i = 0; i < n; i++) inv[i] = 1 / L(i, i);
+    for (int j = 0; j < n; j++)   /* W = L^-1 A, A in full from its lower triangle */
+        for (int i = 0; i < n; i++) {
+            double s = i >= j ? A(i, j) : A(j, i);
+            for (int k = 0; k < i; k++) s -= L(i, k) * work[k + n * j];
+            work[i + n * j] = s * inv[i];
+        }
+    for (int j = 0; j < n; j++)   /* column j of C = L^-1 (row j of W) */
+        for (int i = 0; i < n; i++) {
+            if (i < j) { A(i, j) = A(j, i); continue; }
+            double s = work[j + n * i];
+            for (int k = 0; k < i; k++) s -= L(i, k) * A(k, j);
+            A(i, j) = s * inv[i];
+        }
+    for (int j = 0; j < n; j++)   /* the upper triangle from the lower one: exactly symmetric */
+        for (int i = j + 1; i < n; i++) A(j, i) = A(i, j);
     return 0;
 }
 
@@ -168,20 +178,21 @@ static int small_syev(int vectors, int n, double *a, int lda, double *w, double 
                 double apq = d[p + n * q];
                 if (apq == 0) continue;
                 double app = d[p + n * p], aqq = d[q + n * q];
+                /* after a few sweeps, a pair below the last bit of both diagonals is zero */
+                if (sweep > 2 && fabs(app) + 100 * fabs(apq) == fabs(app) && fabs(aqq) + 100 * fabs(apq) == fabs(aqq)) {
+                    d[p + n * q] = d[q + n * p] = 0;
+                    continue;
+                }
                 double theta = (aqq - app) / (2 * apq);
                 /* t = tan of the rotation angle, the smaller root of t^2 + 2 theta t - 1 = 0 */
                 double t = (theta >= 0 ? 1 : -1) / (fabs(theta) + sqrt(theta * theta + 1));
-                if (!isfinite(theta)) t = 1 / (2 * theta);   /* theta^2 overflows: t ~ 1/(2 theta) */
+                if (!isfinite(theta * theta)) t = 1 / (2 * theta);   /* theta^2 overflows: t ~ 1/(2 theta) */
                 double c = 1 / sqrt(t * t + 1), s = t * c;
-                for (int r = 0; r < n; r++) {   /* columns p and q, then rows (symmetric) */
+                for (int r = 0; r < n; r++) {   /* rows and columns p and q, kept symmetric */
+                    if (r == p || r == q) continue;
                     double drp = d[r + n * p], drq = d[r + n * q];
-                    d[r + n * p] = c * drp - s * drq;
-                    d[r + n * q] = s * drp + c * drq;
-                }
-                for (int r = 0; r < n; r++) {
-                    double dpr = d[p + n * r], dqr = d[q + n * r];
-                    d[p + n * r] = c * dpr - s * dqr;
-                    d[q + n * r] = s * dpr + c * dqr;
+                    d[r + n * p] = d[p + n * r] = c * drp - s * drq;
+                    d[r + n * q] = d[q + n * r] = s * drp + c * drq;
                 }
                 d[p + n * p] = app - t * apq;   /* exact forms: the pair is zeroed */
                 d[q + n * q] = aqq + t * apq;
