@@ -3,6 +3,7 @@
  * first th3, then along th3 from each of those). */
 #include "cli.h"
 #include "commands.h"
+#include "parallel.h"
 #include "plot.h"
 
 #include <math.h>
@@ -14,12 +15,15 @@ static const char map_usage[] =
     "                  --th2 FROM:TO:N --th3 FROM:TO:N\n"
     "                  [--at TH1,TH2,TH3] [--mode lowest|K | --track ID] [--family t|r]\n"
     "                  [--lock J,...] [--unit norm|Hz|rad/s] [--format table|csv] [--plot FILE]\n"
+    "                  [--threads N]\n"
     "\n"
     "One frequency per configuration of an N x N' grid of joints 2 and 3 (degrees; the other\n"
     "joints from --at, default 0): the lowest flexible mode (default), the K-th flexible mode\n"
     "(--mode K), counted within --family if given, or the mode with track ID (--track; ids as\n"
     "`flexid sweep` gives them at the grid's first point, followed by shape across the grid).\n"
-    "CSV columns: theta2_deg,theta3_deg,freq (empty where the mode does not exist).\n";
+    "CSV columns: theta2_deg,theta3_deg,freq (empty where the mode does not exist).\n"
+    "--threads N spreads the grid over N threads (default: one per core); the output is the\n"
+    "same whatever N.\n";
 
 enum { OPT_TH2 = 2600, OPT_TH3, OPT_MODE, OPT_TRACK, OPT_FAMILY, OPT_PLOT };
 
@@ -86,6 +90,153 @@ static int map_option(void *ctx, int id, const char *arg)
     return EXIT_USAGE;
 }
 
+/* The grid over the workers, each on a contiguous range of th2 rows (--threads). With
+ * --track the column along th2 (at the first th3) is followed once by this thread, which keeps
+ * the tracker's state where each worker's range begins; each worker replays the column from
+ * there and branches its rows from it, exactly as one thread would. */
+typedef struct {
+    const double *x, *y;
+    long n2, n3, mode, track;
+    char family;
+    double unit;
+    const double *deg0;          /* the other joints' angles */
+    int nj;
+    unsigned want;
+    double *z;
+    int threads, col_limit;      /* rows whose column point was tracked (all, or up to a failure) */
+    flex_tracker *start[CLI_MAX_THREADS];
+    flex_ws *ws[CLI_MAX_THREADS];
+    flex_tracker *col[CLI_MAX_THREADS], *row[CLI_MAX_THREADS];
+    long fail_i[CLI_MAX_THREADS], fail_j[CLI_MAX_THREADS];
+    int fail_track[CLI_MAX_THREADS];
+    char err[CLI_MAX_THREADS][FLEX_ERRLEN];
+    int csv;
+    fio_text text[CLI_MAX_THREADS];
+} map_job;
+
+static int eval_cell(flex_ws *ws, const map_job *job, long i, long j)
+{
+    double deg[FLEX_MAX_JOINTS], th[FLEX_MAX_JOINTS];
+    memcpy(deg, job->deg0, (size_t)job->nj * sizeof *deg);
+    deg[1] = job->x[i];
+    deg[2] = job->y[j];
+    for (int k = 0; k < job->nj; k++) th[k] = cli_rad(deg[k]);
+    return flex_eval(ws, th, job->want) != FLEX_OK;
+}
+
+static void map_share(void *ctx, int t)
+{
+    map_job *job = ctx;
+    int lo, hi, ids[FLEX_MAX_COORDS];
+    cli_share((int)job->n2, job->threads, t, &lo, &hi);
+    if (hi > job->col_limit) hi = job->col_limit;
+    flex_ws *ws = job->ws[t];
+    job->fail_i[t] = -1;
+    if (job->track && lo < hi) flex_tracker_copy(job->col[t], job->start[t]);
+    for (long i = lo; i < hi; i++)
+        for (long j = 0; j < job->n3; j++) {
+            int bad = eval_cell(ws, job, i, j), tbad = 0;
+            /* the column carries the ids down th2; each row branches from it */
+            if (!bad && job->track)
+                tbad = j == 0 ? flex_tracker_step(job->col[t], ws, ids) || flex_tracker_copy(job->row[t], job->col[t])
+                              : flex_tracker_step(job->row[t], ws, ids);
+            if (bad || tbad) {
+                job->fail_i[t] = i;
+                job->fail_j[t] = j;
+                job->fail_track[t] = !bad;
+                snprintf(job->err[t], sizeof job->err[t], "%s", flex_ws_errmsg(ws));
+                return;
+            }
+            job->z[i + job->n2 * j] = pick(ws, job->mode, job->track, ids, job->family) * job->unit;
+        }
+}
+
+static void map_format(void *ctx, int t)
+{
+    map_job *job = ctx;
+    int lo, hi;
+    cli_share((int)job->n2, job->threads, t, &lo, &hi);
+    fio_text *out = &job->text[t];
+    for (long i = lo; i < hi; i++)
+        for (long j = 0; j < job->n3; j++) {
+            double v = job->z[i + job->n2 * j];
+            if (job->csv) {
+                fio_text_g(out, job->x[i], 10);
+                fio_text_char(out, ',');
+                fio_text_g(out, job->y[j], 10);
+                fio_text_char(out, ',');
+                if (isfinite(v)) fio_text_g(out, v, 10);
+            } else {
+                fio_text_f(out, job->x[i], 10, 4);
+                fio_text_char(out, ' ');
+                fio_text_f(out, job->y[j], 10, 4);
+                fio_text_char(out, ' ');
+                if (isfinite(v)) fio_text_f(out, v, 14, 6);
+                else fio_text_pad(out, "-", 14);
+            }
+            fio_text_char(out, '\n');
+        }
+}
+
+/* Evaluate the grid into job->z; EXIT_OK, or the failure of the first failing cell in row order
+ * after a message. */
+static int map_run(map_job *job, const flex_arm *arm, unsigned locks)
+{
+    int ids[FLEX_MAX_COORDS], rc = EXIT_OK;
+    long col_fail = -1;
+    for (int t = 0; t < job->threads; t++) {
+        if (!(job->ws[t] = flex_ws_new(arm))) return cli_error("out of memory");
+        if (flex_ws_set_locks(job->ws[t], locks) != FLEX_OK) return cli_error("%s", flex_ws_errmsg(job->ws[t]));
+        if (job->track && (!(job->start[t] = flex_tracker_new(flex_arm_ncoords(arm)))
+                           || !(job->col[t] = flex_tracker_new(flex_arm_ncoords(arm)))
+                           || !(job->row[t] = flex_tracker_new(flex_arm_ncoords(arm)))))
+            return cli_error("out of memory");
+    }
+    job->col_limit = (int)job->n2;
+    if (job->track) {   /* the column once, keeping the state where each range begins */
+        flex_tracker *col = job->col[0];
+        int t = 0, lo, hi;
+        cli_share((int)job->n2, job->threads, 0, &lo, &hi);
+        for (long i = 0; i < job->n2; i++) {
+            while (t < job->threads && i == lo) {
+                flex_tracker_copy(job->start[t], col);
+                if (++t < job->threads) cli_share((int)job->n2, job->threads, t, &lo, &hi);
+            }
+            if (eval_cell(job->ws[0], job, i, 0) || flex_tracker_step(col, job->ws[0], ids)) {
+                col_fail = i;   /* reported below unless a cell before it fails first */
+                job->col_limit = (int)i;
+                snprintf(job->err[0], sizeof job->err[0], "%s", flex_ws_errmsg(job->ws[0]));
+                break;
+            }
+        }
+    }
+    char col_err[FLEX_ERRLEN];
+    snprintf(col_err, sizeof col_err, "%s", job->err[0]);
+    cli_run_parallel(job->threads, map_share, job);
+    for (int t = 0; t < job->threads; t++)
+        if (job->fail_i[t] >= 0) {
+            long i = job->fail_i[t], j = job->fail_j[t];
+            if (job->fail_track[t]) return cli_fail(EXIT_COMPUTE, "th2 = %g, th3 = %g: mode tracking failed", job->x[i], job->y[j]);
+            return cli_fail(EXIT_COMPUTE, "th2 = %g, th3 = %g: %s", job->x[i], job->y[j], job->err[t]);
+        }
+    if (col_fail >= 0) {
+        if (!col_err[0]) return cli_fail(EXIT_COMPUTE, "th2 = %g, th3 = %g: mode tracking failed", job->x[col_fail], job->y[0]);
+        return cli_fail(EXIT_COMPUTE, "th2 = %g, th3 = %g: %s", job->x[col_fail], job->y[0], col_err);
+    }
+    return rc;
+}
+
+static void map_free(map_job *job)
+{
+    for (int t = 0; t < CLI_MAX_THREADS; t++) {
+        flex_ws_free(job->ws[t]);
+        flex_tracker_free(job->start[t]);
+        flex_tracker_free(job->col[t]);
+        flex_tracker_free(job->row[t]);
+        fio_text_free(&job->text[t]);
+    }
+}
+
 int cmd_map(int argc, char **argv)
 {
     static const struct option options[] = {
@@ -94,7 +245,7 @@ int cmd_map(int argc, char **argv)
         { "family", required_argument, NULL, OPT_FAMILY }, { "plot", required_argument, NULL, OPT_PLOT },
         { NULL, 0, NULL, 0 }
     };
-    static const cli_command cmd = { "map", map_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK | CO_UNIT | CO_FORMAT,
+    static const cli_command cmd = { "map", map_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK | CO_UNIT | CO_FORMAT | CO_THREADS,
                                      options, map_option, 0, 0 };
     cli_model_opts o;
     map_args ma = { .mode = 1 };
@@ -110,12 +261,9 @@ int cmd_map(int argc, char **argv)
     flex_arm *arm = cli_load_arm(&o);
     if (!arm) return EXIT_USAGE;
     int rc = EXIT_USAGE, nj = flex_arm_njoints(arm);
-    double deg[FLEX_MAX_JOINTS] = { 0 }, th[FLEX_MAX_JOINTS], *x = NULL, *y = NULL, *z = NULL;
+    double deg[FLEX_MAX_JOINTS] = { 0 }, *x = NULL, *y = NULL, *z = NULL;
     unsigned locks = 0;
-    int ids[FLEX_MAX_COORDS];
-    flex_ws *ws = flex_ws_new(arm);
-    flex_tracker *col = flex_tracker_new(flex_arm_ncoords(arm)), *row = flex_tracker_new(flex_arm_ncoords(arm));
-    if (!ws || !col || !row) { cli_error("out of memory"); goto done; }
+    map_job *job = NULL;
     if (nj < 3) { cli_error("map: the arm has %d joints; the map varies joints 2 and 3", nj); goto done; }
     if (o.at && cli_parse_angles(o.at, nj, deg, err, sizeof err)) { cli_error("--at %s", err); goto done; }
     if (o.lock && fio_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
@@ -126,25 +274,14 @@ int cmd_map(int argc, char **argv)
     if (!x || !y || !z) { cli_error("out of memory"); goto done; }
     for (long i = 0; i < n2; i++) x[i] = a2 + (b2 - a2) * (double)i / (double)(n2 - 1);
     for (long j = 0; j < n3; j++) y[j] = a3 + (b3 - a3) * (double)j / (double)(n3 - 1);
-    if (flex_ws_set_locks(ws, locks) != FLEX_OK) { cli_error("%s", flex_ws_errmsg(ws)); goto done; }
-    unsigned want = track ? FLEX_WANT_SHAPES : 0;
-    for (long i = 0; i < n2; i++)
-        for (long j = 0; j < n3; j++) {
-            deg[1] = x[i];
-            deg[2] = y[j];
-            for (int k = 0; k < nj; k++) th[k] = cli_rad(deg[k]);
-            if (flex_eval(ws, th, want) != FLEX_OK) {
-                rc = cli_fail(EXIT_COMPUTE, "th2 = %g, th3 = %g: %s", x[i], y[j], flex_ws_errmsg(ws));
-                goto done;
-            }
-            /* the column carries the ids down th2; each row branches from it */
-            if (track && (j == 0 ? flex_tracker_step(col, ws, ids) || flex_tracker_copy(row, col)
-                                 : flex_tracker_step(row, ws, ids))) {
-                rc = cli_fail(EXIT_COMPUTE, "th2 = %g, th3 = %g: mode tracking failed", x[i], y[j]);
-                goto done;
-            }
-            z[i + n2 * j] = pick(ws, mode, track, ids, family) * unit;
-        }
+    job = calloc(1, sizeof *job);   /* large: per-worker messages and texts */
+    if (!job) { cli_error("out of memory"); goto done; }
+    *job = (map_job){ .x = x, .y = y, .n2 = n2, .n3 = n3, .mode = mode, .track = track, .family = family, .unit = unit,
+                      .deg0 = deg, .nj = nj, .want = track ? FLEX_WANT_SHAPES : 0, .z = z, .csv = o.csv,
+                      .threads = o.threads > 0 ? o.threads : cli_default_threads() };
+    if (job->threads > n2) job->threads = (int)n2;
+    if ((rc = map_run(job, arm, locks)) != EXIT_OK) goto done;
+    rc = EXIT_USAGE;
     const char *what_unit = cli_unit_label(&o);
     if (plot) {
         char title[160], zl[96];
@@ -159,24 +296,16 @@ int cmd_map(int argc, char **argv)
     }
     if (o.csv) puts("theta2_deg,theta3_deg,freq");
     else printf("%10s %10s %14s\n", "theta2", "theta3", ident_unit_name(o.unit));
-    for (long i = 0; i < n2; i++)
-        for (long j = 0; j < n3; j++) {
-            double v = z[i + n2 * j];
-            if (o.csv) {
-                printf("%.10g,%.10g,", x[i], y[j]);
-                if (isfinite(v)) printf("%.10g", v);
-                putchar('\n');
-            } else if (isfinite(v)) printf("%10.4f %10.4f %14.6f\n", x[i], y[j], v);
-            else printf("%10.4f %10.4f %14s\n", x[i], y[j], "-");
-        }
+    cli_run_parallel(job->threads, map_format, job);
+    for (int t = 0; t < job->threads; t++)
+        if (fio_text_write(&job->text[t], stdout)) { cli_error("writing the output failed"); goto done; }
     rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
 done:
     free(x);
     free(y);
     free(z);
-    flex_tracker_free(col);
-    flex_tracker_free(row);
-    flex_ws_free(ws);
+    if (job) map_free(job);
+    free(job);
     flex_arm_free(arm);
     return rc;
 }
