@@ -16,6 +16,7 @@ static const char design_usage[] =
     "                     [--at TH1,TH2,TH3] [--lock J,...] [--family t|r] [--noise-rel R]\n"
     "                     [--against CONFIGS.csv] [--out CONFIGS.csv] [--arm FILE]\n"
     "                     [--set NAME=VALUE]... [--params-in FILE] [--format table|csv]\n"
+    "                     [--threads N]\n"
     "\n"
     "Chooses K configurations among candidates (a configurations CSV with an optional lock\n"
     "column, or a grid of joint angles in degrees, the other joints at --at, default 0) that\n"
@@ -25,7 +26,8 @@ static const char design_usage[] =
     "Prints the chosen configurations and the relative standard errors and correlations they\n"
     "predict, beside those of --against; --out writes them as a configurations CSV\n"
     "(config,theta1_deg,...,lock), which `flexid simulate --at-configs` and a test plan take.\n"
-    "--format csv prints that CSV on stdout instead of the table.\n";
+    "--format csv prints that CSV on stdout instead of the table. --threads N spreads the\n"
+    "candidates over N threads (default: one per core; the choice does not depend on N).\n";
 
 static const char sensitivity_usage[] =
     "usage: flexid sensitivity (--at TH1,TH2,TH3 | --configs FILE) --free NAME[,NAME...]\n"
@@ -223,7 +225,7 @@ int cmd_design(int argc, char **argv)
         { "against", required_argument, NULL, OPT_AGAINST }, { "out", required_argument, NULL, OPT_OUT },
         { NULL, 0, NULL, 0 }
     };
-    static const cli_command cmd = { "design", design_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK | CO_FORMAT, options,
+    static const cli_command cmd = { "design", design_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK | CO_FORMAT | CO_THREADS, options,
                                      design_option, 0, 0 };
     cli_model_opts o;
     design_args a = { .noise = 0.01 };
@@ -250,7 +252,8 @@ int cmd_design(int argc, char **argv)
     chosen = malloc((size_t)a.count * sizeof *chosen);
     if (!chosen) { cli_error("out of memory"); goto done; }
     rc = EXIT_COMPUTE;
-    if (ident_design(arm, nf, index, cand.n, cand.deg, cand.locks, a.family, a.noise, (int)a.count, chosen, err)) {
+    if (ident_design_threads(arm, nf, index, cand.n, cand.deg, cand.locks, a.family, a.noise, (int)a.count, o.threads,
+                             chosen, err)) {
         cli_fail(EXIT_COMPUTE, "design: %s", err);
         goto done;
     }

@@ -3,7 +3,6 @@
  * shape across crossings, docs/model.md, "Frequencies and families"). */
 #include "cli.h"
 #include "commands.h"
-#include "parallel.h"
 #include "plot.h"
 
 #include <math.h>
@@ -88,7 +87,7 @@ struct freq_run_s {
     flex_family *fam;
     int *track;                  /* n x nmax: the workers' ids, then the sweep's */
     int limit;                   /* rows of the chunk that print (before the first failure) */
-    freq_worker w[CLI_MAX_THREADS];
+    freq_worker w[IDENT_MAX_THREADS];
     /* `sweep`: the state at the end of the rows already printed, and the ids given so far */
     flex_ws *ws;                 /* the main thread's, for the joins between shares */
     flex_tracker *boundary;
@@ -228,7 +227,7 @@ static void evaluate_share(void *ctx, int t)
     freq_worker *w = &((freq_run *)ctx)->w[t];
     freq_run *r = w->r;
     int lo, hi;
-    cli_share(r->n, r->threads, t, &lo, &hi);
+    ident_share(r->n, r->threads, t, &lo, &hi);
     w->fail_row = -1;
     if (r->sweep) flex_tracker_reset(w->tracker);
     for (int i = lo; i < hi; i++) {
@@ -262,7 +261,7 @@ static void format_share(void *ctx, int t)
     freq_worker *w = &((freq_run *)ctx)->w[t];
     freq_run *r = w->r;
     int lo, hi, csv = r->o->csv;
-    cli_share(r->n, r->threads, t, &lo, &hi);
+    ident_share(r->n, r->threads, t, &lo, &hi);
     if (hi > r->limit) hi = r->limit;
     fio_text prefix = { 0 };
     for (int i = lo; i < hi; i++) {
@@ -358,7 +357,7 @@ static int join_shares(freq_run *r)
     for (int t = 0; t < r->threads && !rc; t++) {
         freq_worker *w = &r->w[t];
         int lo, hi, ids[FLEX_MAX_COORDS];
-        cli_share(r->n, r->threads, t, &lo, &hi);
+        ident_share(r->n, r->threads, t, &lo, &hi);
         if (hi > r->limit) hi = r->limit;
         if (lo >= hi) break;
         memset(w->map, 0, (size_t)w->map_cap * sizeof *w->map);
@@ -409,7 +408,7 @@ static int run_chunk(freq_run *r, char *err, size_t errlen)
 {
     int threads = r->threads;
     if (r->n < threads) r->threads = r->n > 0 ? r->n : 1;   /* no empty shares */
-    cli_run_parallel(r->threads, evaluate_share, r);
+    ident_run_parallel(r->threads, evaluate_share, r);
     int rc = EXIT_OK;
     r->limit = r->n;
     for (int t = 0; t < r->threads; t++)
@@ -431,7 +430,7 @@ static int run_chunk(freq_run *r, char *err, size_t errlen)
                 snprintf(err, errlen, "out of memory");
                 return EXIT_USAGE;
             }
-    cli_run_parallel(r->threads, format_share, r);
+    ident_run_parallel(r->threads, format_share, r);
     for (int t = 0; t < r->threads; t++)
         if (emit(r, &r->w[t].text)) {
             snprintf(err, errlen, "writing the output failed");
@@ -483,7 +482,7 @@ static int setup(freq_run *r)
 
 static void teardown(freq_run *r)
 {
-    for (int t = 0; t < CLI_MAX_THREADS; t++) {
+    for (int t = 0; t < IDENT_MAX_THREADS; t++) {
         flex_ws_free(r->w[t].ws);
         flex_tracker_free(r->w[t].tracker);
         free(r->w[t].map);
@@ -598,7 +597,7 @@ static int freq_main(int argc, char **argv, int path)
     if (!(r->arm = cli_load_arm(&o))) { free(r); return EXIT_USAGE; }
     r->njoints = flex_arm_njoints(r->arm);
     r->unit = cli_unit_factor(&o, r->arm);
-    r->threads = o.at ? 1 : o.threads > 0 ? o.threads : cli_default_threads();
+    r->threads = o.at ? 1 : o.threads > 0 ? o.threads : ident_default_threads();
     if (o.lock && fio_parse_locks(o.lock, r->njoints, &r->base_locks, err, sizeof err)) {
         rc = cli_error("--lock %s", err);
         goto done;

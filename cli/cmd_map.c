@@ -3,7 +3,6 @@
  * first th3, then along th3 from each of those). */
 #include "cli.h"
 #include "commands.h"
-#include "parallel.h"
 #include "plot.h"
 
 #include <math.h>
@@ -104,14 +103,14 @@ typedef struct {
     unsigned want;
     double *z;
     int threads, col_limit;      /* rows whose column point was tracked (all, or up to a failure) */
-    flex_tracker *start[CLI_MAX_THREADS];
-    flex_ws *ws[CLI_MAX_THREADS];
-    flex_tracker *col[CLI_MAX_THREADS], *row[CLI_MAX_THREADS];
-    long fail_i[CLI_MAX_THREADS], fail_j[CLI_MAX_THREADS];
-    int fail_track[CLI_MAX_THREADS];
-    char err[CLI_MAX_THREADS][FLEX_ERRLEN];
+    flex_tracker *start[IDENT_MAX_THREADS];
+    flex_ws *ws[IDENT_MAX_THREADS];
+    flex_tracker *col[IDENT_MAX_THREADS], *row[IDENT_MAX_THREADS];
+    long fail_i[IDENT_MAX_THREADS], fail_j[IDENT_MAX_THREADS];
+    int fail_track[IDENT_MAX_THREADS];
+    char err[IDENT_MAX_THREADS][FLEX_ERRLEN];
     int csv;
-    fio_text text[CLI_MAX_THREADS];
+    fio_text text[IDENT_MAX_THREADS];
 } map_job;
 
 static int eval_cell(flex_ws *ws, const map_job *job, long i, long j)
@@ -128,7 +127,7 @@ static void map_share(void *ctx, int t)
 {
     map_job *job = ctx;
     int lo, hi, ids[FLEX_MAX_COORDS];
-    cli_share((int)job->n2, job->threads, t, &lo, &hi);
+    ident_share((int)job->n2, job->threads, t, &lo, &hi);
     if (hi > job->col_limit) hi = job->col_limit;
     flex_ws *ws = job->ws[t];
     job->fail_i[t] = -1;
@@ -155,7 +154,7 @@ static void map_format(void *ctx, int t)
 {
     map_job *job = ctx;
     int lo, hi;
-    cli_share((int)job->n2, job->threads, t, &lo, &hi);
+    ident_share((int)job->n2, job->threads, t, &lo, &hi);
     fio_text *out = &job->text[t];
     for (long i = lo; i < hi; i++)
         for (long j = 0; j < job->n3; j++) {
@@ -196,11 +195,11 @@ static int map_run(map_job *job, const flex_arm *arm, unsigned locks)
     if (job->track) {   /* the column once, keeping the state where each range begins */
         flex_tracker *col = job->col[0];
         int t = 0, lo, hi;
-        cli_share((int)job->n2, job->threads, 0, &lo, &hi);
+        ident_share((int)job->n2, job->threads, 0, &lo, &hi);
         for (long i = 0; i < job->n2; i++) {
             while (t < job->threads && i == lo) {
                 flex_tracker_copy(job->start[t], col);
-                if (++t < job->threads) cli_share((int)job->n2, job->threads, t, &lo, &hi);
+                if (++t < job->threads) ident_share((int)job->n2, job->threads, t, &lo, &hi);
             }
             if (eval_cell(job->ws[0], job, i, 0) || flex_tracker_step(col, job->ws[0], ids)) {
                 col_fail = i;   /* reported below unless a cell before it fails first */
@@ -212,7 +211,7 @@ static int map_run(map_job *job, const flex_arm *arm, unsigned locks)
     }
     char col_err[FLEX_ERRLEN];
     snprintf(col_err, sizeof col_err, "%s", job->err[0]);
-    cli_run_parallel(job->threads, map_share, job);
+    ident_run_parallel(job->threads, map_share, job);
     for (int t = 0; t < job->threads; t++)
         if (job->fail_i[t] >= 0) {
             long i = job->fail_i[t], j = job->fail_j[t];
@@ -228,7 +227,7 @@ static int map_run(map_job *job, const flex_arm *arm, unsigned locks)
 
 static void map_free(map_job *job)
 {
-    for (int t = 0; t < CLI_MAX_THREADS; t++) {
+    for (int t = 0; t < IDENT_MAX_THREADS; t++) {
         flex_ws_free(job->ws[t]);
         flex_tracker_free(job->start[t]);
         flex_tracker_free(job->col[t]);
@@ -278,7 +277,7 @@ int cmd_map(int argc, char **argv)
     if (!job) { cli_error("out of memory"); goto done; }
     *job = (map_job){ .x = x, .y = y, .n2 = n2, .n3 = n3, .mode = mode, .track = track, .family = family, .unit = unit,
                       .deg0 = deg, .nj = nj, .want = track ? FLEX_WANT_SHAPES : 0, .z = z, .csv = o.csv,
-                      .threads = o.threads > 0 ? o.threads : cli_default_threads() };
+                      .threads = o.threads > 0 ? o.threads : ident_default_threads() };
     if (job->threads > n2) job->threads = (int)n2;
     if ((rc = map_run(job, arm, locks)) != EXIT_OK) goto done;
     rc = EXIT_USAGE;
@@ -296,7 +295,7 @@ int cmd_map(int argc, char **argv)
     }
     if (o.csv) puts("theta2_deg,theta3_deg,freq");
     else printf("%10s %10s %14s\n", "theta2", "theta3", ident_unit_name(o.unit));
-    cli_run_parallel(job->threads, map_format, job);
+    ident_run_parallel(job->threads, map_format, job);
     for (int t = 0; t < job->threads; t++)
         if (fio_text_write(&job->text[t], stdout)) { cli_error("writing the output failed"); goto done; }
     rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");

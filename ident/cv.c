@@ -9,6 +9,45 @@
 #include <stdlib.h>
 #include <string.h>
 
+typedef struct {
+    ident_fit *f;
+    int threads;
+} cv_job;
+
+/* Fold c: refit without configuration c, predict its peaks into f->cv_res (slots of its own). */
+static void run_fold(ident_fit *f, int c, int single_thread)
+{
+    const ident_data *d = f->d;
+    ident_cv_fold *fold = &f->cv_fold[c];
+    const data_config *dc = &d->configs[c];
+    fold->rms = NAN;
+    for (int k = 0; k < dc->npeaks; k++) fold->peaks += d->peaks[dc->peak[k]].p.family != 'x';
+    for (int k = 0; k < dc->npeaks; k++) f->cv_res[dc->peak[k]] = (ident_residual){ 0, 0, FLEX_FAM_T, 0, 0, NAN, 0 };
+    if (f->o.cancel && f->o.cancel(f->o.cancel_ctx)) { fold->failed = 1; return; }
+    ident_data *without = ident_data_without(d, c), *only = ident_data_only(d, c);
+    ident_fit *ff = without && only && ident_data_active_peaks(without) > 0 ? ident_fit_clone(f, without) : NULL;
+    ident_residual res[IDENT_MAX_PEAKS_PER_CONFIG];
+    ident_summary sum;
+    if (ff) ident_fit_set_progress(ff, NULL, NULL);
+    if (ff && single_thread) ident_fit_set_threads(ff, 1);   /* the folds are the parallel part */
+    fold->failed = !ff || ident_fit_run(ff) != IDENT_OK || ident_fit_residuals_now(ff, only, res, &sum) != IDENT_OK;
+    if (!fold->failed) {
+        memcpy(fold->value, ff->value, (size_t)f->o.nfree * sizeof *fold->value);
+        for (int k = 0; k < dc->npeaks; k++) f->cv_res[dc->peak[k]] = res[k];
+    }
+    ident_fit_free(ff);
+    ident_data_free(without);
+    ident_data_free(only);
+}
+
+static void fold_share(void *ctx, int t)
+{
+    cv_job *job = ctx;
+    int lo, hi;
+    ident_share(job->f->d->nconfigs, job->threads, t, &lo, &hi);
+    for (int c = lo; c < hi; c++) run_fold(job->f, c, job->threads > 1);
+}
+
 ident_status ident_fit_cv(ident_fit *f)
 {
     if (!f) return IDENT_EINVAL;
@@ -25,43 +64,34 @@ ident_status ident_fit_cv(ident_fit *f)
     ident_cv_summary *cv = &f->cv;
     memset(cv, 0, sizeof *cv);
     cv->folds = nc;
+    /* folds over the threads (each fold's search then single-threaded; a fit's answer does not
+     * depend on its threads); NLopt's global algorithms share a random state: one thread */
+    cv_job job = { f, f->o.threads > 0 ? f->o.threads : ident_default_threads() };
+    if (job.threads > nc) job.threads = nc > 0 ? nc : 1;
+    if (ident_algorithm_global(f->o.algo)) job.threads = 1;
+    ident_run_parallel(job.threads, fold_share, &job);
+    /* the sums in fold order, as one thread makes them */
     double sq = 0, sqp = 0;
     int paired = 0;
     for (int c = 0; c < nc; c++) {
         ident_cv_fold *fold = &f->cv_fold[c];
         const data_config *dc = &d->configs[c];
-        fold->rms = NAN;
-        for (int k = 0; k < dc->npeaks; k++) fold->peaks += d->peaks[dc->peak[k]].p.family != 'x';
-        for (int k = 0; k < dc->npeaks; k++) f->cv_res[dc->peak[k]] = (ident_residual){ 0, 0, FLEX_FAM_T, 0, 0, NAN, 0 };
-        if (f->o.cancel && f->o.cancel(f->o.cancel_ctx)) { fold->failed = 1; continue; }
-        ident_data *without = ident_data_without(d, c), *only = ident_data_only(d, c);
-        ident_fit *ff = without && only && ident_data_active_peaks(without) > 0 ? ident_fit_clone(f, without) : NULL;
-        ident_residual res[IDENT_MAX_PEAKS_PER_CONFIG];
-        ident_summary sum;
-        if (ff) ident_fit_set_progress(ff, NULL, NULL);
-        fold->failed = !ff || ident_fit_run(ff) != IDENT_OK || ident_fit_residuals_now(ff, only, res, &sum) != IDENT_OK;
-        if (!fold->failed) {
-            memcpy(fold->value, ff->value, (size_t)nf * sizeof *fold->value);
-            double s = 0;
-            int n = 0;
-            for (int k = 0; k < dc->npeaks; k++) {
-                ident_residual *r = &f->cv_res[dc->peak[k]];
-                *r = res[k];
-                if (d->peaks[dc->peak[k]].p.family == 'x') { r->flags = IDENT_PEAK_IGNORED; continue; }
-                if (!r->mode) { r->flags = IDENT_PEAK_UNPAIRED; fold->unpaired++; continue; }
-                s += r->rel * r->rel;
-                n++;
-            }
-            fold->rms = n ? sqrt(s / n) : NAN;
-            sqp += s;
-            paired += n;
-            sq += s + fold->unpaired;   /* an unpaired held-out peak: a 100% residual */
-            cv->peaks += fold->peaks;
-            cv->unpaired += fold->unpaired;
+        if (fold->failed) continue;
+        double s = 0;
+        int n = 0;
+        for (int k = 0; k < dc->npeaks; k++) {
+            ident_residual *r = &f->cv_res[dc->peak[k]];
+            if (d->peaks[dc->peak[k]].p.family == 'x') { r->flags = IDENT_PEAK_IGNORED; continue; }
+            if (!r->mode) { r->flags = IDENT_PEAK_UNPAIRED; fold->unpaired++; continue; }
+            s += r->rel * r->rel;
+            n++;
         }
-        ident_fit_free(ff);
-        ident_data_free(without);
-        ident_data_free(only);
+        fold->rms = n ? sqrt(s / n) : NAN;
+        sqp += s;
+        paired += n;
+        sq += s + fold->unpaired;   /* an unpaired held-out peak: a 100% residual */
+        cv->peaks += fold->peaks;
+        cv->unpaired += fold->unpaired;
     }
     cv->rms = cv->peaks ? sqrt(sq / cv->peaks) : NAN;
     cv->rms_paired = paired ? sqrt(sqp / paired) : NAN;

@@ -44,6 +44,20 @@ enum {
     IDENT_IDLEN = 64                   /* configuration ids, including the NUL */
 };
 
+/* ---------------------------------------------------------------- threads */
+
+/* Worker threads as the library's threaded steps use them (and the flexid commands): a job
+ * runs on N threads, each on its own contiguous share of the items, and the call waits; every
+ * result lands in its own slot, so nothing depends on N. */
+enum { IDENT_MAX_THREADS = 64 };
+/* The processors this process may run on (at least 1, at most IDENT_MAX_THREADS). */
+int ident_default_threads(void);
+/* Items [0, n) over `threads` workers: worker t's share is [*lo, *hi). */
+void ident_share(int n, int threads, int t, int *lo, int *hi);
+/* job(ctx, t) for t = 0 .. threads-1 on this thread and threads-1 others, then wait. A thread
+ * that cannot be started leaves its share to this thread (same result, later). */
+void ident_run_parallel(int threads, void (*job)(void *ctx, int t), void *ctx);
+
 /* ---------------------------------------------------------------- units */
 
 /* Frequency units: the model's own (multiples of the arm's omega), Hz, rad/s. */
@@ -422,6 +436,11 @@ ident_status ident_log_sensitivities(flex_ws *ws, int nparam, const int *index, 
 ident_status ident_design(const flex_arm *arm, int nfree, const int *index, int ncand, const double *deg,
                           const unsigned *locks, char family, double noise_rel, int count, int *chosen,
                           char *msg);
+/* The same on `threads` worker threads (0: one per core; ident_design uses one); the choice
+ * does not depend on them. */
+ident_status ident_design_threads(const flex_arm *arm, int nfree, const int *index, int ncand, const double *deg,
+                                  const unsigned *locks, char family, double noise_rel, int count, int threads,
+                                  int *chosen, char *msg);
 /* The predicted relative standard errors (rel_se[nfree], NAN where not determined),
  * correlations (corr[nfree * nfree]) and log10 of the information's determinant of a design
  * of n configurations. */

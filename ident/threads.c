@@ -1,14 +1,15 @@
-/* parallel.c: worker threads for the commands (parallel.h). POSIX threads; the work is split
- * statically into contiguous shares, which keeps output order trivial and suits items of
- * similar cost (model evaluations). */
+/* threads.c: worker threads shared by the library's threaded steps and the commands (ident.h,
+ * "Threads"). POSIX threads; the work is split statically into contiguous shares, which keeps
+ * results in their own slots and output order trivial, and suits items of similar cost (model
+ * evaluations). */
 #define _GNU_SOURCE   /* sched_getaffinity: the processors this process may use, not all online */
-#include "parallel.h"
+#include "ident_impl.h"
 
 #include <pthread.h>
 #include <sched.h>
 #include <unistd.h>
 
-int cli_default_threads(void)
+int ident_default_threads(void)
 {
     int n = 0;
     cpu_set_t set;
@@ -17,10 +18,10 @@ int cli_default_threads(void)
         long c = sysconf(_SC_NPROCESSORS_ONLN);
         n = c > 0 ? (int)c : 1;
     }
-    return n > CLI_MAX_THREADS ? CLI_MAX_THREADS : n;
+    return n > IDENT_MAX_THREADS ? IDENT_MAX_THREADS : n;
 }
 
-void cli_share(int n, int threads, int t, int *lo, int *hi)
+void ident_share(int n, int threads, int t, int *lo, int *hi)
 {
     *lo = (int)((long long)n * t / threads);
     *hi = (int)((long long)n * (t + 1) / threads);
@@ -39,13 +40,13 @@ static void *start(void *p)
     return NULL;
 }
 
-void cli_run_parallel(int threads, void (*job)(void *ctx, int t), void *ctx)
+void ident_run_parallel(int threads, void (*job)(void *ctx, int t), void *ctx)
 {
     if (threads < 1) threads = 1;
-    if (threads > CLI_MAX_THREADS) threads = CLI_MAX_THREADS;
-    pthread_t tid[CLI_MAX_THREADS];
-    start_arg arg[CLI_MAX_THREADS];
-    int started[CLI_MAX_THREADS] = { 0 };
+    if (threads > IDENT_MAX_THREADS) threads = IDENT_MAX_THREADS;
+    pthread_t tid[IDENT_MAX_THREADS];
+    start_arg arg[IDENT_MAX_THREADS];
+    int started[IDENT_MAX_THREADS] = { 0 };
     for (int t = 1; t < threads; t++) {
         arg[t] = (start_arg){ job, ctx, t };
         started[t] = pthread_create(&tid[t], NULL, start, &arg[t]) == 0;
