@@ -47,12 +47,14 @@ static const char sweep_usage[] =
     "`--plot FILE.svg|FILE.png` draws the frequencies along the sweep, one line per track,\n"
     "coloured by family (the paper's Table 2 as a picture, crossings visible).\n";
 
-/* Configurations go through in chunks of CHUNK rows: read (and checked), evaluated by the
- * workers, each on its own contiguous share, then printed in row order; so memory stays bounded
- * and the output is the same whatever the number of threads. Output of a --configs file waits
- * until the whole file has been read (bad input prints no data at all, with one reading): in
- * memory up to MEM_OUTPUT bytes, beyond that in an unlinked temporary file. */
-enum { CHUNK = 4096, MEM_OUTPUT = 64 << 20, ERRLEN = 4608 + 128 };
+/* Configurations go through in chunks of CHUNK rows, evaluated by the workers, each on its own
+ * contiguous share, then printed in row order; so the output is the same whatever the number
+ * of threads, and the chunk's buffers are reused. A --configs file is read once and checked
+ * completely before anything is printed (bad input prints no data at all): its rows are kept
+ * in a compact binary form (id, angles, locks: a few dozen bytes a row, a tenth of what they
+ * print), in memory up to MEM_INPUT bytes and beyond that in an unlinked temporary file, so
+ * memory stays bounded whatever the file's length. */
+enum { CHUNK = 4096, MEM_INPUT = 64 << 20, ERRLEN = 4608 + 128 };
 
 typedef struct freq_run_s freq_run;
 
@@ -92,10 +94,6 @@ struct freq_run_s {
     flex_ws *ws;                 /* the main thread's, for the joins between shares */
     flex_tracker *boundary;
     int *boundary_map, boundary_map_cap, have_boundary, next_id;
-    /* output: straight to stdout, or held until the input is known to be good */
-    int hold;
-    fio_text held;
-    FILE *spill;
     /* for --plot: one entry per printed mode */
     int keep, nkept, cap;
     double *kx, *kf;
@@ -184,32 +182,93 @@ static void header(const freq_run *r, fio_text *t)
     }
 }
 
-/* Output goes to stdout, or is held (in memory, then in the spill file) until the end. */
 static int emit(freq_run *r, fio_text *t)
 {
-    if (!r->hold) return fio_text_write(t, stdout);
-    if (!r->spill && r->held.len + t->len <= MEM_OUTPUT) {
-        fio_text_put(&r->held, t->data ? t->data : "", t->len);
-        t->len = 0;
-        return r->held.failed ? -1 : 0;
-    }
-    if (!r->spill) {
-        if (!(r->spill = tmpfile())) return -1;
-        if (fio_text_write(&r->held, r->spill)) return -1;
-    }
-    return fio_text_write(t, r->spill);
+    (void)r;
+    return fio_text_write(t, stdout);
 }
 
-static int release(freq_run *r)
+/* ---------------------------------------------------------------- rows read and kept */
+
+/* The rows of a --configs file as read: records [id length][id][angles][locks] in an arena,
+ * spilled in segments ([byte count][records]) to a temporary file when it fills. */
+typedef struct {
+    int njoints;
+    fio_text arena;
+    FILE *spill;
+    long nspilled;              /* segments in the file */
+    size_t pos;                 /* reading: next record in the arena */
+} row_store;
+
+static int store_flush(row_store *s)
 {
-    if (!r->hold) return 0;
-    r->hold = 0;
-    if (!r->spill) return fio_text_write(&r->held, stdout);
-    char buf[1 << 16];
-    size_t n;
-    int bad = fflush(r->spill) != 0 || fseek(r->spill, 0, SEEK_SET) != 0;
-    while (!bad && (n = fread(buf, 1, sizeof buf, r->spill)) > 0) bad = fwrite(buf, 1, n, stdout) != n;
-    return bad || ferror(r->spill) ? -1 : 0;
+    if (!s->spill && !(s->spill = tmpfile())) return -1;
+    size_t n = s->arena.len;
+    if (fwrite(&n, sizeof n, 1, s->spill) != 1 || fwrite(s->arena.data, 1, n, s->spill) != n) return -1;
+    s->nspilled++;
+    s->arena.len = 0;
+    return 0;
+}
+
+static int store_add(row_store *s, const char *id, const double *deg, unsigned locks)
+{
+    size_t len = strlen(id) + 1, need = sizeof len + len + (size_t)s->njoints * sizeof *deg + sizeof locks;
+    if (s->arena.len + need > MEM_INPUT && s->arena.len > 0 && store_flush(s)) return -1;
+    fio_text_put(&s->arena, (const char *)&len, sizeof len);
+    fio_text_put(&s->arena, id, len);   /* with its NUL */
+    fio_text_put(&s->arena, (const char *)deg, (size_t)s->njoints * sizeof *deg);
+    fio_text_put(&s->arena, (const char *)&locks, sizeof locks);
+    return s->arena.failed ? -1 : 0;
+}
+
+/* Back to the first row (after the last was added). */
+static int store_rewind(row_store *s)
+{
+    s->pos = 0;
+    if (!s->spill) return 0;
+    if (s->arena.len > 0 && store_flush(s)) return -1;   /* the tail too, then read segments back */
+    s->arena.len = 0;
+    return fflush(s->spill) != 0 || fseek(s->spill, 0, SEEK_SET) != 0 ? -1 : 0;
+}
+
+/* The next row: 1 a row (*id points into the store until the next call), 0 the end, -1 a read
+ * error. */
+static int store_next(row_store *s, const char **id, double *deg, unsigned *locks)
+{
+    if (s->pos >= s->arena.len) {
+        if (!s->spill || s->nspilled == 0) return 0;
+        size_t n;
+        s->arena.len = 0;
+        if (fread(&n, sizeof n, 1, s->spill) != 1) return -1;
+        char buf[1 << 16];
+        for (size_t done = 0; done < n;) {
+            size_t k = n - done < sizeof buf ? n - done : sizeof buf;
+            if (fread(buf, 1, k, s->spill) != k) return -1;
+            fio_text_put(&s->arena, buf, k);
+            done += k;
+        }
+        if (s->arena.failed) return -1;
+        s->nspilled--;
+        s->pos = 0;
+    }
+    const char *p = s->arena.data + s->pos;
+    size_t len;
+    memcpy(&len, p, sizeof len);
+    p += sizeof len;
+    *id = p;
+    p += len;
+    memcpy(deg, p, (size_t)s->njoints * sizeof *deg);
+    p += (size_t)s->njoints * sizeof *deg;
+    memcpy(locks, p, sizeof *locks);
+    p += sizeof *locks;
+    s->pos = (size_t)(p - s->arena.data);
+    return 1;
+}
+
+static void store_free(row_store *s)
+{
+    fio_text_free(&s->arena);
+    if (s->spill) fclose(s->spill);
 }
 
 /* ---------------------------------------------------------------- the workers */
@@ -497,46 +556,49 @@ static void teardown(freq_run *r)
     flex_tracker_free(r->boundary);
     flex_ws_free(r->ws);
     fio_text_free(&r->ids);
-    fio_text_free(&r->held);
-    if (r->spill) fclose(r->spill);
     free(r->kx);
     free(r->kf);
     free(r->kid);
     free(r->kfam);
 }
 
-/* --configs: read once, in chunks; the output is held until the file has been read to its
- * end, so bad input prints no data at all. After a computation fails the rest of the file is
- * still checked: bad input wins (exit 2, no data); otherwise the rows before the failure print
- * and the failure is reported. */
+/* --configs: read once and checked to the end, kept (row_store), then evaluated and printed in
+ * chunks; a computation that fails prints the rows before it, then the failure. */
 static int run_configs_file(freq_run *r)
 {
     char err[FIO_ERRLEN], cerr[ERRLEN] = "";
     fio_configs *in;
     if (fio_configs_open_stream(r->o->configs, r->njoints, &in, err)) return cli_error("%s", err);
-    r->hold = 1;
-    fio_text t = { 0 };
-    header(r, &t);
-    int rc = emit(r, &t) ? cli_error("out of memory") : EXIT_OK, failed = EXIT_OK, got;
-    fio_text_free(&t);
+    row_store store = { .njoints = r->njoints };
+    int rc = EXIT_OK, got;
     long nrows = 0;
     const char *id;
     double deg[FLEX_MAX_JOINTS];
     unsigned locks;
-    while (rc == EXIT_OK && (got = fio_configs_next(in, &id, deg, &locks, err)) == 1) {
+    while ((got = fio_configs_next(in, &id, deg, &locks, err)) == 1) {
         nrows++;
-        if (failed) continue;   /* only checking the rest */
-        add_row(r, id, deg, locks, (double)nrows);
-        if (r->n == CHUNK) failed = run_chunk(r, cerr, sizeof cerr);
+        if (store_add(&store, id, deg, locks)) { rc = cli_error("out of memory (or no room for a temporary file)"); break; }
     }
     if (rc == EXIT_OK && got < 0) rc = cli_error("%s", err);
     if (rc == EXIT_OK && nrows == 0) rc = cli_error("%s: no configurations (header only)",
                                                     strcmp(r->o->configs, "-") ? r->o->configs : "<stdin>");
-    if (rc == EXIT_OK && !failed && r->n > 0) failed = run_chunk(r, cerr, sizeof cerr);
     fio_configs_close(in);
-    if (rc != EXIT_OK) return rc;
-    if (release(r)) return cli_error("writing the output failed");
-    return failed ? cli_fail(failed, "%s", cerr) : EXIT_OK;
+    if (rc == EXIT_OK && store_rewind(&store)) rc = cli_error("the temporary copy of the configurations failed");
+    fio_text t = { 0 };
+    if (rc == EXIT_OK) {
+        header(r, &t);
+        if (emit(r, &t)) rc = cli_error("writing the output failed");
+    }
+    fio_text_free(&t);
+    for (long row = 1; rc == EXIT_OK; row++) {
+        int more = store_next(&store, &id, deg, &locks);
+        if (more < 0) { rc = cli_error("the temporary copy of the configurations failed"); break; }
+        if (more) add_row(r, id, deg, locks, (double)row);
+        if ((r->n == CHUNK || (!more && r->n > 0)) && (rc = run_chunk(r, cerr, sizeof cerr))) rc = cli_fail(rc, "%s", cerr);
+        if (!more) break;
+    }
+    store_free(&store);
+    return rc;
 }
 
 typedef struct {
