@@ -130,7 +130,7 @@ $(BUILD)/tests/%.o: tests/%.c
 	$(CC) $(CLI_INC) -Imodel -Iident -Iformats -Itests $(LAPACKE_CFLAGS) $(CMOCKA_CFLAGS) $(NLOPT_CFLAGS) $(DEPFLAGS) $(WARN) $(CFLAGS) -c $< -o $@
 $(BUILD)/bench/%.o: bench/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(CLI_INC) -Itests $(DEPFLAGS) $(WARN) $(CFLAGS) -c $< -o $@
+	$(CC) $(CLI_INC) -Imodel -Itests $(LAPACKE_CFLAGS) $(DEPFLAGS) $(WARN) $(CFLAGS) -c $< -o $@
 
 # The reference arm is compiled in from its description file, so the two cannot drift apart.
 $(BUILD)/model/reference_arm.c: arms/reference.arm
@@ -203,9 +203,13 @@ $(BUILD)/bench_model: $(BUILD)/bench/bench_model.o $(BUILD)/libflexid.a
 $(BUILD)/bench_fit: $(BUILD)/bench/bench_fit.o $(BUILD)/libflexid.a
 	$(CC) $(CFLAGS) -o $@ $^ $(LIB_DEPS)
 
-bench: $(BUILD)/flexid $(BUILD)/bench_model $(BUILD)/bench_fit
+$(BUILD)/bench_pair: $(BUILD)/bench/bench_pair.o
+	$(CC) $(CFLAGS) -o $@ $^
+
+# Figures beside their goals (README, "Performance"); whole-process ones from paired runs.
+bench: $(BUILD)/flexid $(BUILD)/bench_model $(BUILD)/bench_fit $(BUILD)/bench_pair
 	$(BUILD)/bench_model
-	sh bench/bench_cli.sh $(BUILD)/flexid
+	sh bench/bench_cli.sh $(BUILD)/flexid $(BUILD)/bench_pair
 	$(BUILD)/bench_fit $(BUILD)/flexid
 
 # The number formatter against snprintf on 10^8 values of each kind (minutes; `make test` runs 10^6).

@@ -1,24 +1,38 @@
 #!/bin/sh
-# bench_cli.sh FLEXID: throughput of `flexid freq --configs` on a 20,000-row file.
+# bench_cli.sh FLEXID BENCH_PAIR: whole-process figures against their goals (README,
+# "Performance"), each from paired runs (bench_pair: the two commands in alternation, medians):
+# start-up against /bin/true, `freq --configs` on 20,000 rows against the numpy peer
+# (bench/peer_numpy.py, checked first to agree with flexid to 1e-9), a 10^6-cell map.
+# The machine's load goes first: figures from a busy machine are slower than its best.
 set -e
 bin=${1:-build/flexid}
+pair=${2:-build/bench_pair}
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
+echo "machine: $(nproc) cores; load average $(cut -d' ' -f1-3 /proc/loadavg) (1, 5, 15 min)"
+
+set -- $("$pair" 41 -- "$bin" --version -- /bin/true)
+awk -v a="$1" -v b="$3" -v r="$5" 'BEGIN {
+    printf "start-up (flexid --version): median %.2f ms, /bin/true %.2f ms: %.2fx   goal <= 1.3x\n", a * 1e3, b * 1e3, r }'
+
 awk 'BEGIN { srand(7); print "config,theta1_deg,theta2_deg,theta3_deg";
              for (i = 1; i <= 20000; i++) printf "c%d,%.4f,%.4f,%.4f\n", i, 360*rand()-180, 180*rand(), 360*rand()-180 }' > "$dir/configs.csv"
-start=$(date +%s.%N)
-"$bin" freq --configs "$dir/configs.csv" --format csv > "$dir/out.csv"
-end=$(date +%s.%N)
-rows=$(($(wc -l < "$dir/out.csv") - 1))
-awk -v s="$start" -v e="$end" -v r="$rows" 'BEGIN {
-    t = e - s; printf "flexid freq --configs, 20000 configurations (%d output rows): %.3f s, %.0f configurations/s, %.1f us each\n", r, t, 20000 / t, t / 20000 * 1e6 }'
-
-
-# The same through the command line (start-up, printing and the picture included).
-time_cmd() {
-    s=$(date +%s%N); "$@" > /dev/null; e=$(date +%s%N)
-    echo $(( (e - s) / 1000 ))
-}
-echo "flexid bode, 1000 points, CSV: $(time_cmd "$bin" bode --at 0,60,60 --input tau1 --output th1 --points 1000 --format csv) us"
-echo "flexid map, 100 x 100, CSV: $(time_cmd "$bin" map --th2 0:180:100 --th3 -180:180:100 --format csv) us;" \
-     "with a PNG: $(time_cmd "$bin" map --th2 0:180:100 --th3 -180:180:100 --format csv --plot "$dir/map.png") us"
+"$bin" freq --configs "$dir/configs.csv" --format csv > "$dir/flexid.csv"
+py=
+for p in /usr/bin/python3 python3; do
+    if "$p" -c 'import numpy' 2>/dev/null; then py=$p; break; fi
+done
+if [ -n "$py" ]; then
+    "$py" bench/peer_numpy.py "$dir/configs.csv" --check "$dir/flexid.csv"
+    set -- $("$pair" 7 -- "$bin" freq --configs "$dir/configs.csv" --format csv -- "$py" bench/peer_numpy.py "$dir/configs.csv")
+    awk -v a="$1" -v ac="$2" -v b="$3" -v r="$5" 'BEGIN {
+        printf "freq --configs, 20000 rows, CSV, whole process: median %.1f ms wall (%.1f ms CPU), %.2f us per configuration   goal <= 2.5 us\n", a * 1e3, ac * 1e3, a / 20000 * 1e6
+        printf "  numpy peer (batched, same arm and rows, same CSV): median %.1f ms, %.1f us per configuration: flexid %.1fx faster   goal >= 10x\n", b * 1e3, b / 20000 * 1e6, 1 / r }'
+else
+    echo "numpy peer skipped: no python3 with numpy (Debian: python3-numpy)"
+fi
+for t in 1 2; do
+    set -- $("$pair" 3 -- "$bin" map --th2 0:180:1000 --th3 -180:180:1000 --format csv --threads $t -- /bin/true)
+    awk -v a="$1" -v ac="$2" -v t=$t 'BEGIN {
+        printf "map, 1000 x 1000 cells, CSV, --threads %d: median %.2f s wall (%.2f s CPU)%s\n", t, a, ac, t == 2 ? "   goal <= 1.5 s on 2 cores" : "" }'
+done

@@ -1,6 +1,7 @@
 /* bench_fit.c: a single-start fit of k, kt, m, jtip to the 8-configuration synthetic set
  * (datasets/synthetic.csv): median time in the process (ident_fit_run) and of the whole
- * `flexid fit` process (spawned, start-up and reading included), and the evaluation count. */
+ * `flexid fit` process (spawned, start-up and reading included), and the evaluation count; the
+ * default multi-start fit of fits/table3.fit as a whole process. Each against its goal. */
 #include "fio.h"
 
 #include <spawn.h>
@@ -41,6 +42,7 @@ int main(int argc, char **argv)
         ident_fit *f = ident_fit_new(arm, d);
         for (int j = 0; f && j < 4; j++) ident_fit_add_free(f, names[j]);
         ident_fit_set_bounds(f, "jtip", 0, 0.1);   /* --bound jtip=0:0.1, as the CLI run below */
+        ident_fit_set_starts(f, 1);
         double t0 = now_ms();
         if (!f || ident_fit_run(f) != IDENT_OK) { fprintf(stderr, "%s\n", ident_fit_errmsg(f)); return 1; }
         t[run] = now_ms() - t0;
@@ -53,20 +55,27 @@ int main(int argc, char **argv)
            ident_data_npeaks(d), s.evaluations, s.objective_calls);
     printf("  in the process (ident_fit_run): median %.2f ms (%.2f us per model evaluation)\n", t[RUNS / 2],
            t[RUNS / 2] * 1e3 / s.evaluations);
-    char *args[] = { (char *)bin, "fit", (char *)data, "--bound", "jtip=0:0.1", "--quiet", NULL };
-    for (int run = 0; run < RUNS; run++) {
-        pid_t pid;
-        int status;
-        double t0 = now_ms();
-        if (posix_spawn(&pid, bin, NULL, NULL, args, environ) != 0 || waitpid(pid, &status, 0) < 0
-            || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-            fprintf(stderr, "%s fit failed\n", bin);
-            return 1;
+    char *single[] = { (char *)bin, "fit", (char *)data, "--bound", "jtip=0:0.1", "--starts", "1", "--quiet", NULL };
+    char *multi[] = { (char *)bin, "fit", "fits/table3.fit", "--quiet", NULL };
+    struct { char **args; const char *what, *goal; } cases[] = {
+        { single, "  whole process (flexid fit datasets/synthetic.csv --bound jtip=0:0.1 --starts 1)", "goal <= 3 ms" },
+        { multi, "default multi-start fit of fits/table3.fit, whole process", "goal <= 60 ms" },
+    };
+    for (int k = 0; k < 2; k++) {
+        for (int run = 0; run < RUNS; run++) {
+            pid_t pid;
+            int status;
+            double t0 = now_ms();
+            if (posix_spawn(&pid, bin, NULL, NULL, cases[k].args, environ) != 0 || waitpid(pid, &status, 0) < 0
+                || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+                fprintf(stderr, "%s fit failed\n", bin);
+                return 1;
+            }
+            t[run] = now_ms() - t0;
         }
-        t[run] = now_ms() - t0;
+        qsort(t, RUNS, sizeof t[0], cmp_double);
+        printf("%s: median %.2f ms   %s\n", cases[k].what, t[RUNS / 2], cases[k].goal);
     }
-    qsort(t, RUNS, sizeof t[0], cmp_double);
-    printf("  whole process (%s fit %s --bound jtip=0:0.1 --quiet): median %.2f ms\n", bin, data, t[RUNS / 2]);
     ident_data_free(d);
     return 0;
 }

@@ -4,8 +4,9 @@
  * blocking decisions) than in arithmetic. The same operations as the LAPACK table of reduce.c,
  * which stays the reference and the path for larger blocks: pivoted Cholesky with dpstf2's
  * pivot rule and stopping test, Cholesky, triangular solves, the reduction to standard form,
- * and symmetric eigenvalues by cyclic Jacobi rotations (accurate to roundoff in the matrix
- * norm; a block that does not converge is handed to LAPACK). Column-major, lower triangles. */
+ * and symmetric eigenvalues by cyclic Jacobi rotations up to JACOBI_MAX coordinates (accurate to
+ * roundoff in the matrix norm; a block that does not converge is handed to LAPACK), LAPACK's
+ * dsyev above. Column-major, lower triangles. */
 #include "model_impl.h"
 
 #include <float.h>
@@ -155,7 +156,7 @@ static int small_sygst(int n, double *a, int lda, const double *l, int ldl, doub
  * orthonormal eigenvectors into A's columns, by cyclic Jacobi rotations: each zeroes one
  * off-diagonal pair exactly; sweeps until the off-diagonal part is below roundoff of the
  * matrix. work: n x n + n. > 0 when 50 sweeps did not converge (the caller takes LAPACK). */
-static int small_syev(int vectors, int n, double *a, int lda, double *w, double *work)
+int flex_small_jacobi(int vectors, int n, double *a, int lda, double *w, double *work)
 {
     double *d = work;   /* the rotated matrix, full */
     for (int j = 0; j < n; j++)
@@ -224,6 +225,16 @@ static int small_syev(int vectors, int n, double *a, int lda, double *w, double 
             for (int r = 0; r < n; r++) A(r, k) = col[r];
     }
     return 0;
+}
+
+/* Jacobi's sweeps cost n^3 each: beyond a few coordinates LAPACK's tridiagonal QR is faster
+ * (bench/bench_model.c prints both); the pencil's other kernels stay loops up to FLEX_SMALL_BLOCK. */
+enum { JACOBI_MAX = 5 };
+
+static int small_syev(int vectors, int n, double *a, int lda, double *w, double *work)
+{
+    if (n > JACOBI_MAX) return flex_linalg_lapack.syev(vectors, n, a, lda, w, work);
+    return flex_small_jacobi(vectors, n, a, lda, w, work);
 }
 
 const flex_linalg flex_linalg_small = {
