@@ -58,25 +58,28 @@ enum { CHUNK = 4096, MEM_INPUT = 64 << 20, ERRLEN = 4608 + 128 };
 
 typedef struct freq_run_s freq_run;
 
-/* One worker: its workspace and tracker, its share's text, and for `sweep` the map from its
- * tracker's ids to the sweep's (its share started from a fresh tracker). */
+/* One block of a chunk's rows, evaluated by whichever worker takes it: its text, and for
+ * `sweep` the tracker's state at its end and the map from that tracker's ids to the sweep's
+ * (a block starts from a fresh tracker). */
 typedef struct {
     freq_run *r;
-    flex_ws *ws;
     flex_tracker *tracker;
     fio_text text;
     int *map;                    /* local track id -> global one (0: not yet seen) */
     int map_cap;
-    int fail_row, fail_status;   /* first failing row of the share (-1 none), its exit status */
+    int fail_row, fail_status;   /* first failing row of the block (-1 none), its exit status */
     char err[ERRLEN];
 } freq_worker;
+
+/* A few blocks per thread, so that a thread slowed by other work takes fewer. */
+enum { BLOCKS_PER_THREAD = 4, MAX_BLOCKS = IDENT_MAX_THREADS };
 
 struct freq_run_s {
     const cli_model_opts *o;
     flex_arm *arm;
     unsigned base_locks;
     double unit;
-    int njoints, nmax, threads, sweep;
+    int njoints, nmax, threads, nblocks, sweep;
     /* the chunk: rows, then results */
     int n;
     long first;                  /* global index of the chunk's first row */
@@ -89,7 +92,9 @@ struct freq_run_s {
     flex_family *fam;
     int *track;                  /* n x nmax: the workers' ids, then the sweep's */
     int limit;                   /* rows of the chunk that print (before the first failure) */
-    freq_worker w[IDENT_MAX_THREADS];
+    freq_worker w[MAX_BLOCKS];
+    flex_ws *wws[IDENT_MAX_THREADS];          /* per thread: workspace, tracker */
+    flex_tracker *wtracker[IDENT_MAX_THREADS];
     /* `sweep`: the state at the end of the rows already printed, and the ids given so far */
     flex_ws *ws;                 /* the main thread's, for the joins between shares */
     flex_tracker *boundary;
@@ -280,47 +285,61 @@ static void fail_row(freq_worker *w, int i, int status, const char *fmt, const c
     snprintf(w->err, sizeof w->err, fmt, a, b);
 }
 
-/* Evaluate the worker's share of the chunk (and track it, from a fresh tracker). */
-static void evaluate_share(void *ctx, int t)
+static void evaluate_rows(freq_run *r, freq_worker *w, flex_ws *ws, flex_tracker *tracker, int lo, int hi);
+
+/* Evaluate block b of the chunk on worker t's workspace (and track it from a fresh tracker,
+ * whose end state the block keeps). */
+static void evaluate_block(void *ctx, int b, int t)
 {
-    freq_worker *w = &((freq_run *)ctx)->w[t];
-    freq_run *r = w->r;
+    freq_run *r = ctx;
+    freq_worker *w = &r->w[b];
     int lo, hi;
-    ident_share(r->n, r->threads, t, &lo, &hi);
+    ident_share(r->n, r->nblocks, b, &lo, &hi);
     w->fail_row = -1;
-    if (r->sweep) flex_tracker_reset(w->tracker);
+    if (r->sweep) flex_tracker_reset(r->wtracker[t]);
+    evaluate_rows(r, w, r->wws[t], r->wtracker[t], lo, hi);
+    if (r->sweep && flex_tracker_copy(w->tracker, r->wtracker[t]) && w->fail_row < 0) {
+        w->fail_row = lo;
+        w->fail_status = EXIT_COMPUTE;
+        snprintf(w->err, sizeof w->err, "mode tracking failed");
+    }
+}
+
+static void evaluate_rows(freq_run *r, freq_worker *w, flex_ws *ws, flex_tracker *tracker, int lo, int hi)
+{
     for (int i = lo; i < hi; i++) {
         const char *id = r->ids.data + r->id_off[i];
         double th[FLEX_MAX_JOINTS];
         for (int j = 0; j < r->njoints; j++) th[j] = cli_rad(r->deg[(size_t)i * (size_t)r->njoints + (size_t)j]);
-        if (flex_ws_set_locks(w->ws, r->locks[i] | r->base_locks) != FLEX_OK) {
-            fail_row(w, i, EXIT_USAGE, "%s%s", "", flex_ws_errmsg(w->ws));
+        if (flex_ws_set_locks(ws, r->locks[i] | r->base_locks) != FLEX_OK) {
+            fail_row(w, i, EXIT_USAGE, "%s%s", "", flex_ws_errmsg(ws));
             return;
         }
-        if (flex_eval(w->ws, th, r->sweep ? FLEX_WANT_SHAPES : 0) != FLEX_OK) {
-            fail_row(w, i, EXIT_COMPUTE, "config %s: %s", id, flex_ws_errmsg(w->ws));
+        if (flex_eval(ws, th, r->sweep ? FLEX_WANT_SHAPES : 0) != FLEX_OK) {
+            fail_row(w, i, EXIT_COMPUTE, "config %s: %s", id, flex_ws_errmsg(ws));
             return;
         }
         int *ids = &r->track[(size_t)i * (size_t)r->nmax];
-        if (r->sweep && flex_tracker_step(w->tracker, w->ws, ids) != FLEX_OK) {
+        if (r->sweep && flex_tracker_step(tracker, ws, ids) != FLEX_OK) {
             fail_row(w, i, EXIT_COMPUTE, "config %s: %s", id, "mode tracking failed");
             return;
         }
-        int nm = flex_nmodes(w->ws);
+        int nm = flex_nmodes(ws);
         r->nm[i] = nm;
-        memcpy(&r->freq[(size_t)i * (size_t)r->nmax], flex_freqs(w->ws), (size_t)nm * sizeof(double));
-        memcpy(&r->fam[(size_t)i * (size_t)r->nmax], flex_families(w->ws), (size_t)nm * sizeof(flex_family));
+        memcpy(&r->freq[(size_t)i * (size_t)r->nmax], flex_freqs(ws), (size_t)nm * sizeof(double));
+        memcpy(&r->fam[(size_t)i * (size_t)r->nmax], flex_families(ws), (size_t)nm * sizeof(flex_family));
     }
 }
 
-/* Print the worker's share of the rows before the first failure. The columns of a
- * configuration (id, angles) are formatted once, then copied into each of its mode rows. */
-static void format_share(void *ctx, int t)
+/* Print block b's rows before the first failure. The columns of a configuration (id, angles)
+ * are formatted once, then copied into each of its mode rows. */
+static void format_block(void *ctx, int b, int t)
 {
-    freq_worker *w = &((freq_run *)ctx)->w[t];
-    freq_run *r = w->r;
+    (void)t;
+    freq_run *r = ctx;
+    freq_worker *w = &r->w[b];
     int lo, hi, csv = r->o->csv;
-    ident_share(r->n, r->threads, t, &lo, &hi);
+    ident_share(r->n, r->nblocks, b, &lo, &hi);
     if (hi > r->limit) hi = r->limit;
     fio_text prefix = { 0 };
     for (int i = lo; i < hi; i++) {
@@ -340,7 +359,13 @@ static void format_share(void *ctx, int t)
             double f = freq[m] * r->unit;
             char fc = (char)fam[m], label[16] = "";
             int l = ident_mode_label(r->nm[i], freq, fam, m);   /* T1, R2: rigid modes not counted */
-            if (l > 0) snprintf(label, sizeof label, "%c%d", fc == 't' ? 'T' : 'R', l);
+            if (l > 0) {   /* "%c%d" without printf; l <= FLEX_MAX_COORDS, two digits */
+                int k = 0;
+                label[k++] = fc == 't' ? 'T' : 'R';
+                if (l >= 10) label[k++] = (char)('0' + l / 10 % 10);
+                label[k++] = (char)('0' + l % 10);
+                label[k] = '\0';
+            }
             fio_text_put(&w->text, prefix.data, prefix.len);
             if (csv) {
                 fio_text_char(&w->text, ',');
@@ -413,10 +438,10 @@ static int join_shares(freq_run *r)
     int prev_cap = r->boundary_map_cap, rc = 0;
     flex_tracker *step = flex_tracker_new(flex_arm_ncoords(r->arm));
     if (!step) return -1;
-    for (int t = 0; t < r->threads && !rc; t++) {
+    for (int t = 0; t < r->nblocks && !rc; t++) {
         freq_worker *w = &r->w[t];
         int lo, hi, ids[FLEX_MAX_COORDS];
-        ident_share(r->n, r->threads, t, &lo, &hi);
+        ident_share(r->n, r->nblocks, t, &lo, &hi);
         if (hi > r->limit) hi = r->limit;
         if (lo >= hi) break;
         memset(w->map, 0, (size_t)w->map_cap * sizeof *w->map);
@@ -442,7 +467,7 @@ static int join_shares(freq_run *r)
         prev_map = w->map;
         prev_cap = w->map_cap;
         /* the last share reached: keep its state for the next chunk */
-        if (hi == r->limit || t == r->threads - 1) {
+        if (hi == r->limit || t == r->nblocks - 1) {
             if (prev_cap > r->boundary_map_cap) {
                 int *m = realloc(r->boundary_map, (size_t)prev_cap * sizeof *m);
                 if (!m) { rc = -1; break; }
@@ -465,12 +490,13 @@ static int join_shares(freq_run *r)
  * row after printing the rows before it (the message into err). */
 static int run_chunk(freq_run *r, char *err, size_t errlen)
 {
-    int threads = r->threads;
-    if (r->n < threads) r->threads = r->n > 0 ? r->n : 1;   /* no empty shares */
-    ident_run_parallel(r->threads, evaluate_share, r);
+    r->nblocks = BLOCKS_PER_THREAD * r->threads;   /* no empty blocks */
+    if (r->nblocks > MAX_BLOCKS) r->nblocks = MAX_BLOCKS;
+    if (r->nblocks > r->n) r->nblocks = r->n > 0 ? r->n : 1;
+    ident_run_blocks(r->threads, r->nblocks, evaluate_block, r);
     int rc = EXIT_OK;
     r->limit = r->n;
-    for (int t = 0; t < r->threads; t++)
+    for (int t = 0; t < r->nblocks; t++)
         if (r->w[t].fail_row >= 0) {
             r->limit = r->w[t].fail_row;
             rc = r->w[t].fail_status;
@@ -489,17 +515,15 @@ static int run_chunk(freq_run *r, char *err, size_t errlen)
                 snprintf(err, errlen, "out of memory");
                 return EXIT_USAGE;
             }
-    ident_run_parallel(r->threads, format_share, r);
-    for (int t = 0; t < r->threads; t++)
+    ident_run_blocks(r->threads, r->nblocks, format_block, r);
+    for (int t = 0; t < r->nblocks; t++)
         if (emit(r, &r->w[t].text)) {
             snprintf(err, errlen, "writing the output failed");
-            r->threads = threads;
             return EXIT_USAGE;
         }
     r->first += r->n;
     r->n = 0;
     r->ids.len = 0;
-    r->threads = threads;
     return rc;
 }
 
@@ -527,11 +551,14 @@ static int setup(freq_run *r)
     if (!r->ws) return -1;
     if (r->sweep && !(r->boundary = flex_tracker_new(r->nmax))) return -1;
     for (int t = 0; t < r->threads; t++) {
-        freq_worker *w = &r->w[t];
+        if (!(r->wws[t] = flex_ws_new(r->arm))) return -1;
+        if (r->sweep && !(r->wtracker[t] = flex_tracker_new(r->nmax))) return -1;
+    }
+    for (int b = 0; b < MAX_BLOCKS; b++) {
+        freq_worker *w = &r->w[b];
         w->r = r;
-        if (!(w->ws = flex_ws_new(r->arm))) return -1;
         if (r->sweep) {
-            w->map_cap = (CHUNK / r->threads + 2) * r->nmax + 1;
+            w->map_cap = (CHUNK / MAX_BLOCKS + 2) * r->nmax + 1;   /* grows if a block needs more */
             if (!(w->tracker = flex_tracker_new(r->nmax)) || !(w->map = calloc((size_t)w->map_cap, sizeof *w->map)))
                 return -1;
         }
@@ -542,7 +569,10 @@ static int setup(freq_run *r)
 static void teardown(freq_run *r)
 {
     for (int t = 0; t < IDENT_MAX_THREADS; t++) {
-        flex_ws_free(r->w[t].ws);
+        flex_ws_free(r->wws[t]);
+        flex_tracker_free(r->wtracker[t]);
+    }
+    for (int t = 0; t < MAX_BLOCKS; t++) {
         flex_tracker_free(r->w[t].tracker);
         free(r->w[t].map);
         fio_text_free(&r->w[t].text);

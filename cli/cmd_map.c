@@ -89,10 +89,11 @@ static int map_option(void *ctx, int id, const char *arg)
     return EXIT_USAGE;
 }
 
-/* The grid over the workers, each on a contiguous range of th2 rows (--threads). With
+/* The grid in blocks of contiguous th2 rows, taken by the workers in turn (--threads). With
  * --track the column along th2 (at the first th3) is followed once by this thread, which keeps
- * the tracker's state where each worker's range begins; each worker replays the column from
- * there and branches its rows from it, exactly as one thread would. */
+ * the tracker's state where each block begins; the worker that takes a block replays the
+ * column from there and branches its rows from it, exactly as one thread would. */
+enum { MAP_BLOCKS_PER_THREAD = 4, MAP_MAX_BLOCKS = IDENT_MAX_THREADS };
 typedef struct {
     const double *x, *y;
     long n2, n3, mode, track;
@@ -102,15 +103,15 @@ typedef struct {
     int nj;
     unsigned want;
     double *z;
-    int threads, col_limit;      /* rows whose column point was tracked (all, or up to a failure) */
-    flex_tracker *start[IDENT_MAX_THREADS];
-    flex_ws *ws[IDENT_MAX_THREADS];
+    int threads, nblocks, col_limit;   /* col_limit: rows whose column point was tracked */
+    flex_ws *ws[IDENT_MAX_THREADS];    /* per thread */
     flex_tracker *col[IDENT_MAX_THREADS], *row[IDENT_MAX_THREADS];
-    long fail_i[IDENT_MAX_THREADS], fail_j[IDENT_MAX_THREADS];
-    int fail_track[IDENT_MAX_THREADS];
-    char err[IDENT_MAX_THREADS][FLEX_ERRLEN];
+    flex_tracker *start[MAP_MAX_BLOCKS];   /* per block: the column's state at its first row */
+    long fail_i[MAP_MAX_BLOCKS], fail_j[MAP_MAX_BLOCKS];
+    int fail_track[MAP_MAX_BLOCKS];
+    char err[MAP_MAX_BLOCKS][FLEX_ERRLEN];
     int csv;
-    fio_text text[IDENT_MAX_THREADS];
+    fio_text text[MAP_MAX_BLOCKS];
 } map_job;
 
 static int eval_cell(flex_ws *ws, const map_job *job, long i, long j)
@@ -123,15 +124,15 @@ static int eval_cell(flex_ws *ws, const map_job *job, long i, long j)
     return flex_eval(ws, th, job->want) != FLEX_OK;
 }
 
-static void map_share(void *ctx, int t)
+static void map_block(void *ctx, int b, int t)
 {
     map_job *job = ctx;
     int lo, hi, ids[FLEX_MAX_COORDS];
-    ident_share((int)job->n2, job->threads, t, &lo, &hi);
+    ident_share((int)job->n2, job->nblocks, b, &lo, &hi);
     if (hi > job->col_limit) hi = job->col_limit;
     flex_ws *ws = job->ws[t];
-    job->fail_i[t] = -1;
-    if (job->track && lo < hi) flex_tracker_copy(job->col[t], job->start[t]);
+    job->fail_i[b] = -1;
+    if (job->track && lo < hi) flex_tracker_copy(job->col[t], job->start[b]);
     for (long i = lo; i < hi; i++)
         for (long j = 0; j < job->n3; j++) {
             int bad = eval_cell(ws, job, i, j), tbad = 0;
@@ -140,22 +141,23 @@ static void map_share(void *ctx, int t)
                 tbad = j == 0 ? flex_tracker_step(job->col[t], ws, ids) || flex_tracker_copy(job->row[t], job->col[t])
                               : flex_tracker_step(job->row[t], ws, ids);
             if (bad || tbad) {
-                job->fail_i[t] = i;
-                job->fail_j[t] = j;
-                job->fail_track[t] = !bad;
-                snprintf(job->err[t], sizeof job->err[t], "%s", flex_ws_errmsg(ws));
+                job->fail_i[b] = i;
+                job->fail_j[b] = j;
+                job->fail_track[b] = !bad;
+                snprintf(job->err[b], sizeof job->err[b], "%s", flex_ws_errmsg(ws));
                 return;
             }
             job->z[i + job->n2 * j] = pick(ws, job->mode, job->track, ids, job->family) * job->unit;
         }
 }
 
-static void map_format(void *ctx, int t)
+static void map_format(void *ctx, int b, int t)
 {
+    (void)t;
     map_job *job = ctx;
     int lo, hi;
-    ident_share((int)job->n2, job->threads, t, &lo, &hi);
-    fio_text *out = &job->text[t];
+    ident_share((int)job->n2, job->nblocks, b, &lo, &hi);
+    fio_text *out = &job->text[b];
     for (long i = lo; i < hi; i++)
         for (long j = 0; j < job->n3; j++) {
             double v = job->z[i + job->n2 * j];
@@ -186,20 +188,21 @@ static int map_run(map_job *job, const flex_arm *arm, unsigned locks)
     for (int t = 0; t < job->threads; t++) {
         if (!(job->ws[t] = flex_ws_new(arm))) return cli_error("out of memory");
         if (flex_ws_set_locks(job->ws[t], locks) != FLEX_OK) return cli_error("%s", flex_ws_errmsg(job->ws[t]));
-        if (job->track && (!(job->start[t] = flex_tracker_new(flex_arm_ncoords(arm)))
-                           || !(job->col[t] = flex_tracker_new(flex_arm_ncoords(arm)))
+        if (job->track && (!(job->col[t] = flex_tracker_new(flex_arm_ncoords(arm)))
                            || !(job->row[t] = flex_tracker_new(flex_arm_ncoords(arm)))))
             return cli_error("out of memory");
     }
+    for (int b = 0; job->track && b < job->nblocks; b++)
+        if (!(job->start[b] = flex_tracker_new(flex_arm_ncoords(arm)))) return cli_error("out of memory");
     job->col_limit = (int)job->n2;
-    if (job->track) {   /* the column once, keeping the state where each range begins */
+    if (job->track) {   /* the column once, keeping the state where each block begins */
         flex_tracker *col = job->col[0];
-        int t = 0, lo, hi;
-        ident_share((int)job->n2, job->threads, 0, &lo, &hi);
+        int b = 0, lo, hi;
+        ident_share((int)job->n2, job->nblocks, 0, &lo, &hi);
         for (long i = 0; i < job->n2; i++) {
-            while (t < job->threads && i == lo) {
-                flex_tracker_copy(job->start[t], col);
-                if (++t < job->threads) ident_share((int)job->n2, job->threads, t, &lo, &hi);
+            while (b < job->nblocks && i == lo) {
+                flex_tracker_copy(job->start[b], col);
+                if (++b < job->nblocks) ident_share((int)job->n2, job->nblocks, b, &lo, &hi);
             }
             if (eval_cell(job->ws[0], job, i, 0) || flex_tracker_step(col, job->ws[0], ids)) {
                 col_fail = i;   /* reported below unless a cell before it fails first */
@@ -211,8 +214,8 @@ static int map_run(map_job *job, const flex_arm *arm, unsigned locks)
     }
     char col_err[FLEX_ERRLEN];
     snprintf(col_err, sizeof col_err, "%s", job->err[0]);
-    ident_run_parallel(job->threads, map_share, job);
-    for (int t = 0; t < job->threads; t++)
+    ident_run_blocks(job->threads, job->nblocks, map_block, job);
+    for (int t = 0; t < job->nblocks; t++)
         if (job->fail_i[t] >= 0) {
             long i = job->fail_i[t], j = job->fail_j[t];
             if (job->fail_track[t]) return cli_fail(EXIT_COMPUTE, "th2 = %g, th3 = %g: mode tracking failed", job->x[i], job->y[j]);
@@ -229,10 +232,12 @@ static void map_free(map_job *job)
 {
     for (int t = 0; t < IDENT_MAX_THREADS; t++) {
         flex_ws_free(job->ws[t]);
-        flex_tracker_free(job->start[t]);
         flex_tracker_free(job->col[t]);
         flex_tracker_free(job->row[t]);
-        fio_text_free(&job->text[t]);
+    }
+    for (int b = 0; b < MAP_MAX_BLOCKS; b++) {
+        flex_tracker_free(job->start[b]);
+        fio_text_free(&job->text[b]);
     }
 }
 
@@ -279,6 +284,9 @@ int cmd_map(int argc, char **argv)
                       .deg0 = deg, .nj = nj, .want = track ? FLEX_WANT_SHAPES : 0, .z = z, .csv = o.csv,
                       .threads = o.threads > 0 ? o.threads : ident_default_threads() };
     if (job->threads > n2) job->threads = (int)n2;
+    job->nblocks = MAP_BLOCKS_PER_THREAD * job->threads;
+    if (job->nblocks > MAP_MAX_BLOCKS) job->nblocks = MAP_MAX_BLOCKS;
+    if (job->nblocks > n2) job->nblocks = (int)n2;
     if ((rc = map_run(job, arm, locks)) != EXIT_OK) goto done;
     rc = EXIT_USAGE;
     const char *what_unit = cli_unit_label(&o);
@@ -295,8 +303,8 @@ int cmd_map(int argc, char **argv)
     }
     if (o.csv) puts("theta2_deg,theta3_deg,freq");
     else printf("%10s %10s %14s\n", "theta2", "theta3", ident_unit_name(o.unit));
-    ident_run_parallel(job->threads, map_format, job);
-    for (int t = 0; t < job->threads; t++)
+    ident_run_blocks(job->threads, job->nblocks, map_format, job);
+    for (int t = 0; t < job->nblocks; t++)
         if (fio_text_write(&job->text[t], stdout)) { cli_error("writing the output failed"); goto done; }
     rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
 done:

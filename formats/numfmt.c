@@ -6,10 +6,12 @@
 #include "formats_impl.h"
 
 #include <csv.h>
+#include <errno.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 __extension__ typedef unsigned __int128 u128;
 
@@ -295,9 +297,22 @@ void fio_text_csv_field(fio_text *t, const char *s)
     t->data[t->len] = '\0';
 }
 
+/* Large texts go to the file descriptor directly, after what stdio holds: no copy through the
+ * stream's buffer. */
 int fio_text_write(fio_text *t, FILE *fp)
 {
-    int bad = t->failed || (t->len && fwrite(t->data, 1, t->len, fp) != t->len);
+    int bad = t->failed;
+    if (!bad && t->len >= (1 << 16) && fflush(fp) == 0) {
+        int fd = fileno(fp);
+        for (size_t done = 0; !bad && done < t->len;) {
+            ssize_t k = write(fd, t->data + done, t->len - done);
+            if (k < 0 && errno == EINTR) continue;
+            if (k <= 0) bad = 1;
+            else done += (size_t)k;
+        }
+        t->len = 0;
+    }
+    bad = bad || (t->len && fwrite(t->data, 1, t->len, fp) != t->len);
     t->len = 0;
     if (t->data) t->data[0] = '\0';
     return bad ? -1 : 0;

@@ -40,12 +40,11 @@ static void run_fold(ident_fit *f, int c, int single_thread)
     ident_data_free(only);
 }
 
-static void fold_share(void *ctx, int t)
+static void fold_block(void *ctx, int c, int worker)
 {
+    (void)worker;
     cv_job *job = ctx;
-    int lo, hi;
-    ident_share(job->f->d->nconfigs, job->threads, t, &lo, &hi);
-    for (int c = lo; c < hi; c++) run_fold(job->f, c, job->threads > 1);
+    run_fold(job->f, c, job->threads > 1);
 }
 
 ident_status ident_fit_cv(ident_fit *f)
@@ -69,7 +68,7 @@ ident_status ident_fit_cv(ident_fit *f)
     cv_job job = { f, f->o.threads > 0 ? f->o.threads : ident_default_threads() };
     if (job.threads > nc) job.threads = nc > 0 ? nc : 1;
     if (ident_algorithm_global(f->o.algo)) job.threads = 1;
-    ident_run_parallel(job.threads, fold_share, &job);
+    ident_run_blocks(job.threads, nc, fold_block, &job);
     /* the sums in fold order, as one thread makes them */
     double sq = 0, sqp = 0;
     int paired = 0;

@@ -32,13 +32,13 @@ ident_status ident_log_sensitivities(flex_ws *ws, int nparam, const int *index, 
  * its own workspace; the first failing candidate in order is reported. */
 typedef struct {
     const flex_arm *arm;
-    int nf, n, threads;
+    int nf, n, threads, nblocks;
     const int *index;
     const double *deg;
     const unsigned *locks;
     char family;
     double noise, *info;
-    int fail[IDENT_MAX_THREADS];       /* per share: first failing candidate, -1 none */
+    int fail[IDENT_MAX_THREADS];       /* per block: first failing candidate, -1 none */
     ident_status st[IDENT_MAX_THREADS];
     char msg[IDENT_MAX_THREADS][IDENT_ERRLEN];
     /* the log-determinant step: trial = base + sign_out info[out] + info[c] for each c */
@@ -48,11 +48,12 @@ typedef struct {
     double *ld;
 } design_job;
 
-static void information_share(void *ctx, int t)
+static void information_block(void *ctx, int t, int worker)
 {
+    (void)worker;
     design_job *job = ctx;
     int lo, hi, nf = job->nf, nj = flex_arm_njoints(job->arm);
-    ident_share(job->n, job->threads, t, &lo, &hi);
+    ident_share(job->n, job->nblocks, t, &lo, &hi);
     job->fail[t] = -1;
     job->st[t] = IDENT_OK;
     if (lo >= hi) return;
@@ -92,8 +93,8 @@ static void information_share(void *ctx, int t)
 
 static ident_status candidate_information(design_job *job, char *msg)
 {
-    ident_run_parallel(job->threads, information_share, job);
-    for (int t = 0; t < job->threads; t++)
+    ident_run_blocks(job->threads, job->nblocks, information_block, job);
+    for (int t = 0; t < job->nblocks; t++)
         if (job->fail[t] >= 0) {
             if (msg) snprintf(msg, IDENT_ERRLEN, "%s", job->msg[t]);
             return job->st[t];
@@ -122,11 +123,12 @@ static double log10_det(int nf, const double *a, double *inverse)
 }
 
 /* log10 det(base - info[out] + info[c]) (out < 0: nothing taken out) of every unused c. */
-static void logdet_share(void *ctx, int t)
+static void logdet_block(void *ctx, int t, int worker)
 {
+    (void)worker;
     design_job *job = ctx;
     int lo, hi, nn = job->nf * job->nf;
-    ident_share(job->n, job->threads, t, &lo, &hi);
+    ident_share(job->n, job->nblocks, t, &lo, &hi);
     double trial[IDENT_MAX_FREE * IDENT_MAX_FREE];
     for (int c = lo; c < hi; c++) {
         if (job->used[c]) continue;
@@ -155,8 +157,9 @@ ident_status ident_design_threads(const flex_arm *arm, int nfree, const int *ind
     *job = (design_job){ .arm = arm, .nf = nf, .n = ncand, .index = index, .deg = deg, .locks = locks, .family = family,
                          .noise = noise_rel, .info = info, .used = used, .ld = ld,
                          .threads = threads > 0 ? threads : ident_default_threads() };
-    if (job->threads > ncand) job->threads = ncand;
     if (job->threads > IDENT_MAX_THREADS) job->threads = IDENT_MAX_THREADS;
+    job->nblocks = ncand < 4 * job->threads ? ncand : 4 * job->threads;   /* a few per thread: load balance */
+    if (job->nblocks > IDENT_MAX_THREADS) job->nblocks = IDENT_MAX_THREADS;
     ident_status st = candidate_information(job, msg);
     /* a small ridge lets the first picks (fewer modes than parameters) be compared */
     double ridge = 0;
@@ -173,7 +176,7 @@ ident_status ident_design_threads(const flex_arm *arm, int nfree, const int *ind
         int best = -1;
         double bd = -INFINITY;
         job->out = -1;
-        ident_run_parallel(job->threads, logdet_share, job);
+        ident_run_blocks(job->threads, job->nblocks, logdet_block, job);
         for (int c = 0; c < ncand; c++)
             if (!used[c] && ld[c] > bd) { bd = ld[c]; best = c; }
         chosen[k] = best;
@@ -188,7 +191,7 @@ ident_status ident_design_threads(const flex_arm *arm, int nfree, const int *ind
             int out = chosen[k], best = -1;
             double bd = cur;
             job->out = out;
-            ident_run_parallel(job->threads, logdet_share, job);
+            ident_run_blocks(job->threads, job->nblocks, logdet_block, job);
             for (int c = 0; c < ncand; c++)
                 if (!used[c] && ld[c] > bd + 1e-9) { bd = ld[c]; best = c; }
             if (best < 0) continue;
@@ -227,7 +230,7 @@ ident_status ident_design_predict(const flex_arm *arm, int nfree, const int *ind
     design_job *job = calloc(1, sizeof *job);
     if (!job) { free(info); return ident_fail(msg, IDENT_ENOMEM, "out of memory"); }
     *job = (design_job){ .arm = arm, .nf = nf, .n = n, .index = index, .deg = deg, .locks = locks, .family = family,
-                         .noise = noise_rel, .info = info, .threads = 1 };
+                         .noise = noise_rel, .info = info, .threads = 1, .nblocks = 1 };
     ident_status st = candidate_information(job, msg);
     free(job);
     double total[IDENT_MAX_FREE * IDENT_MAX_FREE] = { 0 }, cov[IDENT_MAX_FREE * IDENT_MAX_FREE];

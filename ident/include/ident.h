@@ -46,17 +46,18 @@ enum {
 
 /* ---------------------------------------------------------------- threads */
 
-/* Worker threads as the library's threaded steps use them (and the flexid commands): a job
- * runs on N threads, each on its own contiguous share of the items, and the call waits; every
- * result lands in its own slot, so nothing depends on N. */
+/* Worker threads as the library's threaded steps use them (and the flexid commands): work cut
+ * into blocks, each block's results in slots of its own, the blocks taken in turn by whichever
+ * thread is free; so nothing depends on the number of threads or on which ran what. */
 enum { IDENT_MAX_THREADS = 64 };
 /* The processors this process may run on (at least 1, at most IDENT_MAX_THREADS). */
 int ident_default_threads(void);
-/* Items [0, n) over `threads` workers: worker t's share is [*lo, *hi). */
-void ident_share(int n, int threads, int t, int *lo, int *hi);
-/* job(ctx, t) for t = 0 .. threads-1 on this thread and threads-1 others, then wait. A thread
- * that cannot be started leaves its share to this thread (same result, later). */
-void ident_run_parallel(int threads, void (*job)(void *ctx, int t), void *ctx);
+/* Items [0, n) cut into `parts` contiguous blocks: block b is [*lo, *hi). */
+void ident_share(int n, int parts, int b, int *lo, int *hi);
+/* job(ctx, block, worker) for every block 0 .. nblocks-1, on this thread and up to threads-1
+ * others (worker 0 .. threads-1: an index for the caller's per-thread resources), then wait.
+ * A thread that cannot be started leaves its blocks to the others. */
+void ident_run_blocks(int threads, int nblocks, void (*job)(void *ctx, int block, int worker), void *ctx);
 
 /* ---------------------------------------------------------------- units */
 
