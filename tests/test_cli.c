@@ -1425,6 +1425,59 @@ static void test_bad_arm_files(void **state)
     end_test();
 }
 
+/* 10. --threads changes nothing but the time: freq and sweep over a file of several chunks
+ * (4096 rows each) with locks that change the mode count, a sweep path, a tracked map, a design,
+ * each byte for byte the same with 1, 2, 3 and 7 threads; and bad input at the very end of a
+ * long file still prints no data (the file is read to its end before anything is printed). */
+static void test_threads_same_output(void **state)
+{
+    (void)state;
+    struct buf text = { 0 };
+    static const char *const locks[] = { "", "1", "2", "3", "1 2", "2 3" };
+    buf_str(&text, "config,theta1_deg,theta2_deg,theta3_deg,lock\n");
+    for (int i = 1; i <= 9000; i++)   /* a smooth path, so that tracking follows it */
+        buf_printf(&text, "c%d,%.4f,%.4f,%.4f,%s\n", i, 20 * sin_deg(i / 5.0), 90 + 30 * sin_deg(i / 8.0), 40 * cos_deg(i / 12.0),
+                   i % 97 < 50 ? "" : locks[i / 211 % 6]);
+    char path[PATH_CAP], bad[PATH_CAP];
+    tmp_text(path, sizeof path, "threads.csv", text.p);
+    buf_str(&text, "c9001,0,abc,0\n");
+    tmp_text(bad, sizeof bad, "threads-bad.csv", text.p);
+    free(text.p);
+    const char *const cases[][12] = {
+        { "freq", "--configs", path, "--format", "csv", NULL },
+        { "sweep", "--configs", path, "--format", "csv", NULL },
+        { "sweep", "--configs", path, NULL },
+        { "sweep", "--from", "0,0,0", "--to", "90,180,-180", "--steps", "5000", "--format", "csv", NULL },
+        { "map", "--th2", "0:180:23", "--th3", "-180:180:19", "--track", "4", "--format", "csv", NULL },
+        { "map", "--th2", "0:180:23", "--th3", "-180:180:19", NULL },
+        { "design", "--free", "k,kt,m,jtip", "--count", "6", "--grid", "th2=0:180:15,th3=-180:180:15", NULL },
+    };
+    static const char *const threads[] = { "1", "2", "3", "7" };
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        char *first = NULL;
+        for (size_t t = 0; t < sizeof threads / sizeof threads[0]; t++) {
+            const char *const extra[] = { "--threads", threads[t], NULL };
+            struct run r;
+            run_lists(&r, cases[c], extra);
+            set_ctx("%s %s ... --threads %s", cases[c][0], cases[c][1], threads[t]);
+            if (CHECK(&r, r.status == 0 && r.out_len > 0, "exit status %d", r.status)) {
+                if (!first) first = strdup(r.out);
+                else CHECK(&r, strcmp(first, r.out) == 0, "stdout differs from --threads 1");
+            }
+            run_free(&r);
+        }
+        free(first);
+    }
+    struct run r;
+    flexid(&r, "freq", "--configs", bad, "--threads", "2", NULL);
+    char must[PATH_CAP + 16];
+    snprintf(must, sizeof must, "%s:9002:", bad);
+    expect_bad(&r, "a bad last row after 9000 good ones", must);
+    CHECK(&r, r.out_len == 0, "%zu bytes on stdout", r.out_len);
+    run_free(&r);
+    end_test();
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1442,6 +1495,7 @@ int main(void)
         cmocka_unit_test(test_bad_usage),
         cmocka_unit_test(test_bad_configs),
         cmocka_unit_test(test_bad_arm_files),
+        cmocka_unit_test(test_threads_same_output),
     };
     return cmocka_run_group_tests(tests, harness_setup, harness_teardown);
 }
