@@ -15,7 +15,7 @@ enum { OPT_FROM = 2000, OPT_TO, OPT_STEPS, OPT_PLOT };
 static const char freq_usage[] =
     "usage: flexid freq [--arm FILE] [--set NAME=VALUE]... [--params-in FILE]\n"
     "                   (--at TH1,TH2,TH3 | --configs FILE) [--lock J[,J...]]\n"
-    "                   [--unit norm|Hz|rad/s] [--format table|csv]\n"
+    "                   [--unit norm|Hz|rad/s] [--format table|csv] [--threads N]\n"
     "\n"
     "Natural frequencies and mode families (t tangential, r radial) of the arm linearized at\n"
     "each configuration; rigid modes print 0, an unstable mode (gravity) prints minus its\n"
@@ -30,6 +30,10 @@ static const char freq_usage[] =
     "  --unit U          norm (multiples of omega, default), Hz or rad/s\n"
     "  --format F        table (default) or csv: config,theta*_deg,mode,family,freq,\n"
     "                    mode_label (T1, R1: flexible modes counted by family)\n"
+    "  --threads N       worker threads (default: one per core; the output is the same)\n"
+    "\n"
+    "A --configs file is read to its end before anything is printed: bad input prints no\n"
+    "data at all.\n"
     "\n"
     "Locking a joint brakes its rotor: a rigid joint's angle is held; behind a compliant gear\n"
     "the link side still moves on the gear spring.\n";
@@ -38,14 +42,17 @@ static const char sweep_usage[] =
     "usage: flexid sweep [--arm FILE] [--set NAME=VALUE]... [--params-in FILE]\n"
     "                    (--configs FILE | --from A,B,C --to A,B,C --steps N)\n"
     "                    [--lock J[,J...]] [--unit norm|Hz|rad/s] [--format table|csv]\n"
-    "                    [--plot FILE.svg|FILE.png]\n"
+    "                    [--plot FILE.svg|FILE.png] [--threads N]\n"
     "\n"
     "Frequencies along an ordered sweep of configurations, with a track id per mode that\n"
     "follows its shape (mass-weighted MAC between neighbours, optimal assignment), so that\n"
     "crossing branches keep their ids. Output: the columns of `flexid freq` and `track`.\n"
     "`--steps N` gives N configurations from --from to --to inclusive (N >= 2).\n"
     "`--plot FILE.svg|FILE.png` draws the frequencies along the sweep, one line per track,\n"
-    "coloured by family (the paper's Table 2 as a picture, crossings visible).\n";
+    "coloured by family (the paper's Table 2 as a picture, crossings visible).\n"
+    "`--threads N` spreads the path over N threads (default: one per core): each block of\n"
+    "it is tracked on its own and joined to the one before by tracking its first point from\n"
+    "there, so the ids are those of one tracker along the whole path.\n";
 
 /* Configurations go through in chunks of CHUNK rows, evaluated by the workers, each on its own
  * contiguous share, then printed in row order; so the output is the same whatever the number
