@@ -181,14 +181,35 @@ int cmd_bode(int argc, char **argv)
     }
     if (o.csv) printf("freq,magnitude_db,phase_deg%s\n", nout > 1 ? ",output" : "");
     else printf("%14s %14s %12s%s\n", ident_unit_name(o.unit), "magnitude_db", "phase_deg", nout > 1 ? "  output" : "");
+    fio_text t = { 0 };   /* the rows through the program's one number formatter */
     for (int k = 0; k < nout; k++)
         for (int i = 0; i < n; i++) {
             double m = to_db(mag[(size_t)n * (size_t)k + (size_t)i]), p = ph[(size_t)n * (size_t)k + (size_t)i];
             if (plot) { while (p > 180) p -= 360; while (p <= -180) p += 360; }   /* unwrapped for the plot */
-            if (o.csv) printf("%.10g,%.8g,%.6g%s%s\n", w[i] * unit, m, p, nout > 1 ? "," : "", nout > 1 ? names[k] : "");
-            else printf("%14.6g %14.4f %12.3f%s%s\n", w[i] * unit, m, p, nout > 1 ? "  " : "", nout > 1 ? names[k] : "");
+            if (o.csv) {
+                fio_text_g(&t, w[i] * unit, 10);
+                fio_text_char(&t, ',');
+                fio_text_g(&t, m, 8);
+                fio_text_char(&t, ',');
+                fio_text_g(&t, p, 6);
+            } else {
+                char g[64];
+                fio_format_g(g, sizeof g, w[i] * unit, 6);
+                fio_text_pad(&t, g, 14);
+                fio_text_char(&t, ' ');
+                fio_text_f(&t, m, 14, 4);
+                fio_text_char(&t, ' ');
+                fio_text_f(&t, p, 12, 3);
+            }
+            if (nout > 1) {
+                fio_text_puts(&t, o.csv ? "," : "  ");
+                fio_text_puts(&t, names[k]);
+            }
+            fio_text_char(&t, '\n');
         }
-    rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
+    int bad = fio_text_write(&t, stdout);
+    fio_text_free(&t);
+    rc = !bad && fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
 done:
     free(w);
     free(mag);

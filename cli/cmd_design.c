@@ -340,21 +340,47 @@ static int sens_config(flex_ws *ws, const flex_arm *arm, const cli_model_opts *o
     int nm = flex_nmodes(ws);
     const double *f = flex_freqs(ws);
     const flex_family *fam = flex_families(ws);
+    fio_text t = { 0 };   /* the rows through the program's one number formatter */
     for (int m = 0; m < nm; m++) {
+        char famtext[2] = { (char)fam[m], '\0' };
         if (o->csv) {
-            fio_csv_field(stdout, id);
-            for (int j = 0; j < nj; j++) printf(",%.10g", deg[j]);
-            printf(",%d,%c,%.10g", m + 1, (char)fam[m], f[m] * unit);
-            for (int j = 0; j < nf; j++) printf(",%.8g", g[m + nm * j]);
+            fio_text_csv_field(&t, id);
+            for (int j = 0; j < nj; j++) {
+                fio_text_char(&t, ',');
+                fio_text_g(&t, deg[j], 10);
+            }
+            fio_text_char(&t, ',');
+            fio_text_long(&t, m + 1, 0);
+            fio_text_char(&t, ',');
+            fio_text_puts(&t, famtext);
+            fio_text_char(&t, ',');
+            fio_text_g(&t, f[m] * unit, 10);
+            for (int j = 0; j < nf; j++) {
+                fio_text_char(&t, ',');
+                fio_text_g(&t, g[m + nm * j], 8);
+            }
         } else {
-            printf("%-10s", id);
-            for (int j = 0; j < nj; j++) printf(" %9.3f", deg[j]);
-            printf(" %5d %3c %12.6f", m + 1, (char)fam[m], f[m] * unit);
-            for (int j = 0; j < nf; j++) printf(" %11.5f", g[m + nm * j]);
+            fio_text_pad(&t, id, -10);
+            for (int j = 0; j < nj; j++) {
+                fio_text_char(&t, ' ');
+                fio_text_f(&t, deg[j], 9, 3);
+            }
+            fio_text_char(&t, ' ');
+            fio_text_long(&t, m + 1, 5);
+            fio_text_char(&t, ' ');
+            fio_text_pad(&t, famtext, 3);
+            fio_text_char(&t, ' ');
+            fio_text_f(&t, f[m] * unit, 12, 6);
+            for (int j = 0; j < nf; j++) {
+                fio_text_char(&t, ' ');
+                fio_text_f(&t, g[m + nm * j], 11, 5);
+            }
         }
-        putchar('\n');
+        fio_text_char(&t, '\n');
     }
-    return 0;
+    int bad = fio_text_write(&t, stdout);
+    fio_text_free(&t);
+    return bad ? cli_error("writing the output failed") : 0;
 }
 
 int cmd_sensitivity(int argc, char **argv)
