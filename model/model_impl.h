@@ -179,9 +179,9 @@ typedef struct {
 } flex_linalg;
 /* LAPACK (reduce.c), the reference; straight loops for small blocks (smallblas.c). */
 extern const flex_linalg flex_linalg_lapack, flex_linalg_small;
-/* The small table's symmetric eigensolver itself, cyclic Jacobi (dsyev's arguments; > 0 when
- * it did not converge), which that table uses up to a few coordinates (tests call it directly). */
-int flex_small_jacobi(int vectors, int n, double *a, int lda, double *w, double *work);
+/* The small table's symmetric eigensolver itself: Householder tridiagonalization and implicit
+ * QR steps (dsyev's arguments, work n x n + 2 n; > 0 when it did not converge). */
+int flex_small_eigen(int vectors, int n, double *a, int lda, double *w, double *work);
 /* Blocks up to this many coordinates use the small-block kernels (bench/bench_model.c
  * measures the crossover). */
 enum { FLEX_SMALL_BLOCK = 16 };

@@ -108,8 +108,8 @@ flex_status flex_reduce(int nb, const double *m, const double *k, const int *cls
                         double *vec, double *ma, double *kc, double *t, double *scratch,
                         int *iscratch, char *msg)
 {
-    /* the loops where they are faster; LAPACK above, and wherever the loops give up (a Jacobi
-     * sweep count that is not enough), so the result never depends on them failing */
+    /* the loops where they are faster; LAPACK above, and wherever the loops give up (QR steps
+     * that do not converge), so the result never depends on them failing */
     if (nb <= FLEX_SMALL_BLOCK) {
         flex_status st = flex_reduce_with(&flex_linalg_small, nb, m, k, cls, mtol, want_vectors, want_model, r_out,
                                           lambda, kept_class, vec, ma, kc, t, scratch, iscratch, msg);

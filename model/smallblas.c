@@ -4,9 +4,9 @@
  * blocking decisions) than in arithmetic. The same operations as the LAPACK table of reduce.c,
  * which stays the reference and the path for larger blocks: pivoted Cholesky with dpstf2's
  * pivot rule and stopping test, Cholesky, triangular solves, the reduction to standard form,
- * and symmetric eigenvalues by cyclic Jacobi rotations up to JACOBI_MAX coordinates (accurate to
- * roundoff in the matrix norm; a block that does not converge is handed to LAPACK), LAPACK's
- * dsyev above. Column-major, lower triangles. */
+ * and symmetric eigenvalues by tridiagonal reduction and implicit QR steps (accurate to roundoff
+ * in the matrix norm; a block that does not converge is handed to LAPACK). Column-major, lower
+ * triangles. */
 #include "model_impl.h"
 
 #include <float.h>
@@ -153,62 +153,100 @@ static int small_sygst(int n, double *a, int lda, const double *l, int ldl, doub
 }
 
 /* Eigenvalues w (ascending) of the symmetric A (lower triangle used) and, with vectors, the
- * orthonormal eigenvectors into A's columns, by cyclic Jacobi rotations: each zeroes one
- * off-diagonal pair exactly; sweeps until the off-diagonal part is below roundoff of the
- * matrix. work: n x n + n. > 0 when 50 sweeps did not converge (the caller takes LAPACK). */
-int flex_small_jacobi(int vectors, int n, double *a, int lda, double *w, double *work)
+ * orthonormal eigenvectors into A's columns: Householder reflections to tridiagonal form, then
+ * implicit QR steps with Wilkinson's shift, each a chase of Givens rotations down the unreduced
+ * part (Golub and Van Loan, "Matrix Computations", sections 8.3.1 and 8.3.2); backward stable,
+ * so the eigenvalues are exact to roundoff in the matrix norm, as LAPACK's dsyev. work:
+ * n x n + 2 n. > 0 when the steps do not converge (the caller then takes LAPACK). */
+/* sqrt(x^2 + y^2) without libm's hypot (which guards against overflow at a cost per call) for
+ * the magnitudes that cannot overflow when squared */
+static double norm2(double x, double y)
 {
-    double *d = work;   /* the rotated matrix, full */
+    double ax = fabs(x), ay = fabs(y);
+    return ax < 1e150 && ay < 1e150 ? sqrt(x * x + y * y) : hypot(x, y);
+}
+
+int flex_small_eigen(int vectors, int n, double *a, int lda, double *w, double *work)
+{
+    double *t = work, *e = work + n * n, *col = e + n;   /* t: the matrix in full, then Q */
     for (int j = 0; j < n; j++)
-        for (int i = 0; i < n; i++) d[i + n * j] = i >= j ? A(i, j) : A(j, i);
+        for (int i = 0; i < n; i++) t[i + n * j] = i >= j ? A(i, j) : A(j, i);
     if (vectors)
         for (int j = 0; j < n; j++)
             for (int i = 0; i < n; i++) A(i, j) = i == j;
-    double norm2 = 0;
-    for (int i = 0; i < n * n; i++) norm2 += d[i] * d[i];
-    int converged = n < 2;
-    for (int sweep = 0; sweep < 50 && !converged; sweep++) {
-        double off = 0;
-        for (int q = 1; q < n; q++)
-            for (int p = 0; p < q; p++) off += d[p + n * q] * d[p + n * q];
-        /* 2 off is the off-diagonal part's squared norm; below eps^2/100 of the whole it moves
-         * no eigenvalue by more than roundoff */
-        if (!(2 * off > 1e-2 * DBL_EPSILON * DBL_EPSILON * norm2)) { converged = 1; break; }
-        for (int p = 0; p < n - 1; p++)
-            for (int q = p + 1; q < n; q++) {
-                double apq = d[p + n * q];
-                if (apq == 0) continue;
-                double app = d[p + n * p], aqq = d[q + n * q];
-                /* after a few sweeps, a pair below the last bit of both diagonals is zero */
-                if (sweep > 2 && fabs(app) + 100 * fabs(apq) == fabs(app) && fabs(aqq) + 100 * fabs(apq) == fabs(aqq)) {
-                    d[p + n * q] = d[q + n * p] = 0;
-                    continue;
-                }
-                double theta = (aqq - app) / (2 * apq);
-                /* t = tan of the rotation angle, the smaller root of t^2 + 2 theta t - 1 = 0 */
-                double t = (theta >= 0 ? 1 : -1) / (fabs(theta) + sqrt(theta * theta + 1));
-                if (!isfinite(theta * theta)) t = 1 / (2 * theta);   /* theta^2 overflows: t ~ 1/(2 theta) */
-                double c = 1 / sqrt(t * t + 1), s = t * c;
-                for (int r = 0; r < n; r++) {   /* rows and columns p and q, kept symmetric */
-                    if (r == p || r == q) continue;
-                    double drp = d[r + n * p], drq = d[r + n * q];
-                    d[r + n * p] = d[p + n * r] = c * drp - s * drq;
-                    d[r + n * q] = d[q + n * r] = s * drp + c * drq;
-                }
-                d[p + n * p] = app - t * apq;   /* exact forms: the pair is zeroed */
-                d[q + n * q] = aqq + t * apq;
-                d[p + n * q] = d[q + n * p] = 0;
-                if (vectors)
-                    for (int r = 0; r < n; r++) {
-                        double vrp = A(r, p), vrq = A(r, q);
-                        A(r, p) = c * vrp - s * vrq;
-                        A(r, q) = s * vrp + c * vrq;
-                    }
+    /* T = H_{n-3} .. H_0 A H_0 .. H_{n-3}; each H = I - beta v v^T zeroes a column below the
+     * subdiagonal; Q = H_0 .. H_{n-3} accumulates in A's columns */
+    for (int k = 0; k + 2 < n; k++) {
+        double *x = &t[(k + 1) + n * k], sigma = 0;
+        int m = n - k - 1;
+        for (int i = 1; i < m; i++) sigma += x[i] * x[i];
+        if (sigma == 0) continue;   /* already tridiagonal in this column */
+        double alpha = -copysign(sqrt(x[0] * x[0] + sigma), x[0]);
+        double v[FLEX_MAX_COORDS], p[FLEX_MAX_COORDS];
+        v[0] = x[0] - alpha;
+        for (int i = 1; i < m; i++) v[i] = x[i];
+        double beta = 2 / (v[0] * v[0] + sigma), vp = 0;
+        double *b = &t[(k + 1) + n * (k + 1)];   /* the trailing m x m block */
+        for (int i = 0; i < m; i++) {
+            double s = 0;
+            for (int l = 0; l < m; l++) s += b[i + n * l] * v[l];
+            p[i] = beta * s;
+            vp += v[i] * p[i];
+        }
+        double half = 0.5 * beta * vp;
+        for (int i = 0; i < m; i++) p[i] -= half * v[i];   /* w = p - (beta/2)(v.p) v */
+        for (int j = 0; j < m; j++)
+            for (int i = 0; i < m; i++) b[i + n * j] -= v[i] * p[j] + p[i] * v[j];
+        x[0] = alpha;
+        for (int i = 1; i < m; i++) x[i] = 0;
+        if (vectors)
+            for (int r = 0; r < n; r++) {   /* Q[:, k+1..] -= beta (Q[:, k+1..] v) v^T */
+                double s = 0;
+                for (int l = 0; l < m; l++) s += A(r, k + 1 + l) * v[l];
+                s *= beta;
+                for (int l = 0; l < m; l++) A(r, k + 1 + l) -= s * v[l];
             }
     }
-    if (!converged) return 1;
-    double *col = work + n * n;
-    for (int i = 0; i < n; i++) w[i] = d[i + n * i];
+    for (int i = 0; i < n; i++) w[i] = t[i + n * i];
+    for (int i = 0; i + 1 < n; i++) e[i] = t[(i + 1) + n * i];
+    /* QR steps on the unreduced block [p, q] at the bottom, until every off-diagonal is below
+     * roundoff of its two diagonals */
+    int q = n - 1, steps = 0;
+    while (q > 0) {
+        if (fabs(e[q - 1]) <= DBL_EPSILON * (fabs(w[q - 1]) + fabs(w[q])) || fabs(e[q - 1]) < DBL_MIN) {
+            e[q - 1] = 0;
+            q--;
+            continue;
+        }
+        if (++steps > 30 * n) return 1;
+        int p = q - 1;
+        while (p > 0 && !(fabs(e[p - 1]) <= DBL_EPSILON * (fabs(w[p - 1]) + fabs(w[p])) || fabs(e[p - 1]) < DBL_MIN)) p--;
+        /* Wilkinson's shift: the eigenvalue of the trailing 2 x 2 nearer its last diagonal */
+        double delta = 0.5 * (w[q - 1] - w[q]), bq = e[q - 1];
+        double mu = w[q] - bq * bq / (delta + copysign(norm2(delta, bq), delta == 0 ? 1 : delta));
+        double x = w[p] - mu, z = e[p];
+        for (int k = p; k < q; k++) {
+            /* G = [c s; -s c] in the plane (k, k+1): its first column along (x, z), then it
+             * zeroes the bulge z at (k-1, k+1) */
+            double r = norm2(x, z), c = r > 0 ? x / r : 1, s = r > 0 ? -z / r : 0;
+            if (k > p) e[k - 1] = r;
+            double ak = w[k], bk = e[k], ck = w[k + 1];
+            w[k] = c * c * ak - 2 * c * s * bk + s * s * ck;
+            w[k + 1] = s * s * ak + 2 * c * s * bk + c * c * ck;
+            e[k] = c * s * (ak - ck) + (c * c - s * s) * bk;
+            if (k + 1 < q) {
+                z = -s * e[k + 1];
+                e[k + 1] *= c;
+                x = e[k];
+            }
+            if (vectors)
+                for (int r2 = 0; r2 < n; r2++) {
+                    double vk = A(r2, k), vk1 = A(r2, k + 1);
+                    A(r2, k) = c * vk - s * vk1;
+                    A(r2, k + 1) = s * vk + c * vk1;
+                }
+        }
+    }
     for (int i = 1; i < n; i++) {   /* ascending, vectors along (insertion: n is small) */
         double wi = w[i];
         int k = i;
@@ -227,16 +265,6 @@ int flex_small_jacobi(int vectors, int n, double *a, int lda, double *w, double 
     return 0;
 }
 
-/* Jacobi's sweeps cost n^3 each: beyond a few coordinates LAPACK's tridiagonal QR is faster
- * (bench/bench_model.c prints both); the pencil's other kernels stay loops up to FLEX_SMALL_BLOCK. */
-enum { JACOBI_MAX = 5 };
-
-static int small_syev(int vectors, int n, double *a, int lda, double *w, double *work)
-{
-    if (n > JACOBI_MAX) return flex_linalg_lapack.syev(vectors, n, a, lda, w, work);
-    return flex_small_jacobi(vectors, n, a, lda, w, work);
-}
-
 const flex_linalg flex_linalg_small = {
-    "small", small_pstrf, small_trsm_lt, small_potrf, small_potrs, small_sygst, small_syev
+    "small", small_pstrf, small_trsm_lt, small_potrf, small_potrs, small_sygst, flex_small_eigen
 };

@@ -344,7 +344,7 @@ static void test_kernel_syev(void **state)
         memcpy(x, a, sizeof x);
         memcpy(y, a, sizeof y);
         set_ctx("syev n = %d, kind %d, trial %d", n, kind, trial);
-        EXPECT(flex_small_jacobi(1, n, x, n, wx, work) == 0, "Jacobi did not converge");
+        EXPECT(flex_small_eigen(1, n, x, n, wx, work) == 0, "the QR steps did not converge");
         EXPECT(flex_linalg_lapack.syev(1, n, y, n, wy, work) == 0, "dsyev failed");
         double wmax = max_abs(n, wy), amax = max_abs(n * n, a);
         for (int i = 0; i < n; i++) EXPECT(fabs(wx[i] - wy[i]) <= 1e-12 * wmax, "w[%d] %.17g, LAPACK %.17g", i, wx[i], wy[i]);
@@ -364,7 +364,7 @@ static void test_kernel_syev(void **state)
         }
         double w2[NMAX];   /* eigenvalues only: the same values, and the same bits twice */
         memcpy(x, a, sizeof x);
-        EXPECT(flex_small_jacobi(0, n, x, n, w2, work) == 0, "Jacobi (values only) did not converge");
+        EXPECT(flex_small_eigen(0, n, x, n, w2, work) == 0, "the QR steps (values only) did not converge");
         EXPECT(memcmp(w2, wx, (size_t)n * sizeof *wx) == 0, "values with and without vectors differ");
         end_test();
     }
