@@ -69,7 +69,6 @@ typedef struct freq_run_s freq_run;
  * `sweep` the tracker's state at its end and the map from that tracker's ids to the sweep's
  * (a block starts from a fresh tracker). */
 typedef struct {
-    freq_run *r;
     flex_tracker *tracker;
     fio_text text;
     int *map;                    /* local track id -> global one (0: not yet seen) */
@@ -86,7 +85,7 @@ struct freq_run_s {
     flex_arm *arm;
     unsigned base_locks;
     double unit;
-    int njoints, nmax, threads, nblocks, sweep;
+    int njoints, nmax, threads, nblocks, max_nblocks, sweep;   /* max_nblocks: the most any chunk used */
     /* the chunk: rows, then results */
     int n;
     long first;                  /* global index of the chunk's first row */
@@ -500,6 +499,7 @@ static int run_chunk(freq_run *r, char *err, size_t errlen)
     r->nblocks = BLOCKS_PER_THREAD * r->threads;   /* no empty blocks */
     if (r->nblocks > MAX_BLOCKS) r->nblocks = MAX_BLOCKS;
     if (r->nblocks > r->n) r->nblocks = r->n > 0 ? r->n : 1;
+    if (r->nblocks > r->max_nblocks) r->max_nblocks = r->nblocks;
     ident_run_blocks(r->threads, r->nblocks, evaluate_block, r);
     int rc = EXIT_OK;
     r->limit = r->n;
@@ -554,17 +554,14 @@ static int setup(freq_run *r)
     r->fam = malloc((size_t)CHUNK * (size_t)r->nmax * sizeof *r->fam);
     r->track = calloc((size_t)CHUNK * (size_t)r->nmax, sizeof *r->track);
     if (!r->deg || !r->x || !r->freq || !r->fam || !r->track) return -1;
-    r->ws = flex_ws_new(r->arm);
-    if (!r->ws) return -1;
-    if (r->sweep && !(r->boundary = flex_tracker_new(r->nmax))) return -1;
+    if (r->sweep && (!(r->ws = flex_ws_new(r->arm)) || !(r->boundary = flex_tracker_new(r->nmax)))) return -1;
     for (int t = 0; t < r->threads; t++) {
         if (!(r->wws[t] = flex_ws_new(r->arm))) return -1;
         if (r->sweep && !(r->wtracker[t] = flex_tracker_new(r->nmax))) return -1;
     }
-    for (int b = 0; b < MAX_BLOCKS; b++) {
+    for (int b = 0; r->sweep && b < MAX_BLOCKS; b++) {   /* (untouched otherwise: no page faults) */
         freq_worker *w = &r->w[b];
-        w->r = r;
-        if (r->sweep) {
+        {
             w->map_cap = (CHUNK / MAX_BLOCKS + 2) * r->nmax + 1;   /* grows if a block needs more */
             if (!(w->tracker = flex_tracker_new(r->nmax)) || !(w->map = calloc((size_t)w->map_cap, sizeof *w->map)))
                 return -1;
@@ -579,7 +576,7 @@ static void teardown(freq_run *r)
         flex_ws_free(r->wws[t]);
         flex_tracker_free(r->wtracker[t]);
     }
-    for (int t = 0; t < MAX_BLOCKS; t++) {
+    for (int t = 0; t < (r->sweep ? MAX_BLOCKS : r->max_nblocks); t++) {   /* the blocks ever touched */
         flex_tracker_free(r->w[t].tracker);
         free(r->w[t].map);
         fio_text_free(&r->w[t].text);
