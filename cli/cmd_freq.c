@@ -373,19 +373,24 @@ static void format_block(void *ctx, int b, int t)
                 label[k] = '\0';
             }
             fio_text_put(&w->text, prefix.data, prefix.len);
-            if (csv) {
-                fio_text_char(&w->text, ',');
-                fio_text_long(&w->text, m + 1, 0);
-                fio_text_char(&w->text, ',');
-                fio_text_char(&w->text, fc);
-                fio_text_char(&w->text, ',');
-                fio_text_g(&w->text, f, 10);
-                fio_text_char(&w->text, ',');
-                fio_text_puts(&w->text, label);
+            if (csv) {   /* the row's own columns in a local buffer, appended at once */
+                char row[160];
+                int k = 0;
+                row[k++] = ',';
+                k += fio_format_long(row + k, 24, m + 1);
+                row[k++] = ',';
+                row[k++] = fc;
+                row[k++] = ',';
+                k += fio_format_g(row + k, 64, f, 10);   /* at most 17 bytes for %.10g */
+                row[k++] = ',';
+                for (const char *c = label; *c; c++) row[k++] = *c;
                 if (r->sweep) {
-                    fio_text_char(&w->text, ',');
-                    fio_text_long(&w->text, ids[m], 0);
+                    row[k++] = ',';
+                    k += fio_format_long(row + k, 24, ids[m]);
                 }
+                row[k++] = '\n';
+                fio_text_put(&w->text, row, (size_t)k);
+                continue;
             } else {
                 char famtext[2] = { fc, '\0' };
                 fio_text_char(&w->text, ' ');

@@ -93,15 +93,33 @@ static int scaled(uint64_t m, int e, int s, uint64_t *n)
     return 0;
 }
 
+/* "00" .. "99": two digits per division */
+static const char two_digits[201] =
+    "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+    "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+    "8081828384858687888990919293949596979899";
+
 /* The decimal digits of n, at least `min` of them (leading zeros), into d; their count. */
 static int digits(uint64_t n, int min, char *d)
 {
     char tmp[24];
-    int k = 0;
-    do { tmp[k++] = (char)('0' + n % 10); n /= 10; } while (n);
-    while (k < min) tmp[k++] = '0';
-    for (int i = 0; i < k; i++) d[i] = tmp[k - 1 - i];
-    return k;
+    int k = 24;
+    while (n >= 100) {
+        uint64_t q = n / 100;
+        unsigned r = (unsigned)(n - 100 * q);
+        tmp[--k] = two_digits[2 * r + 1];
+        tmp[--k] = two_digits[2 * r];
+        n = q;
+    }
+    if (n >= 10) {
+        tmp[--k] = two_digits[2 * n + 1];
+        tmp[--k] = two_digits[2 * n];
+    } else {
+        tmp[--k] = (char)('0' + n);
+    }
+    while (24 - k < min) tmp[--k] = '0';
+    memcpy(d, tmp + k, (size_t)(24 - k));
+    return 24 - k;
 }
 
 /* floor(log10(2^x)) for |x| < 2^12 (78913 / 2^18 = log10 2 to 1e-7). */
@@ -135,6 +153,11 @@ int fio_format_g(char *buf, size_t size, double v, int prec)
     decompose(v, &m, &e);
     int bitlen = 64 - __builtin_clzll(m) + e;   /* 2^(bitlen-1) <= |v| < 2^bitlen */
     int x = floor_log10_pow2(bitlen - 1);        /* the decimal exponent, or one below it */
+    /* where 10^(x+1) is a double exactly, one comparison settles it (the loop below still
+     * catches a value that rounds up to the next power) */
+    static const double exact_pow10[23] = { 1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11,
+                                            1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22 };
+    if (x + 1 >= 0 && x + 1 <= 22 && fabs(v) >= exact_pow10[x + 1]) x++;
     for (;;) {
         if (scaled(m, e, p - 1 - x, &n)) return snprintf(buf, size, "%.*g", prec, v);
         if (n < pow10_64[p]) break;
@@ -253,7 +276,7 @@ void fio_text_pad(fio_text *t, const char *s, int width)
     t->data[t->len] = '\0';
 }
 
-void fio_text_long(fio_text *t, long v, int width)
+int fio_format_long(char *buf, size_t size, long v)
 {
     char d[24], s[26];
     unsigned long u = v < 0 ? 0UL - (unsigned long)v : (unsigned long)v;
@@ -261,7 +284,13 @@ void fio_text_long(fio_text *t, long v, int width)
     if (v < 0) s[k++] = '-';
     int nd = digits(u, 1, d);
     memcpy(s + k, d, (size_t)nd);
-    s[k + nd] = '\0';
+    return emit(buf, size, s, k + nd);
+}
+
+void fio_text_long(fio_text *t, long v, int width)
+{
+    char s[26];
+    fio_format_long(s, sizeof s, v);
     fio_text_pad(t, s, width);
 }
 

@@ -12,6 +12,7 @@
 #include "check_harness.h"
 #include "fio.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -161,6 +162,21 @@ static void test_short_buffers(void **state)
 }
 #pragma GCC diagnostic pop
 
+static void test_long(void **state)
+{
+    (void)state;
+    uint64_t s = 5;
+    static const long edge[] = { 0, 1, -1, 9, 10, 99, 100, -100, 12345, LONG_MAX, LONG_MIN, LONG_MIN + 1 };
+    for (long i = 0; i < 100000 + 12; i++) {
+        long v = i < 12 ? edge[i] : (long)(splitmix(&s) >> (splitmix(&s) % 64));
+        if (i >= 12 && (i & 1)) v = -v;
+        char a[32], b[32];
+        int na = fio_format_long(a, sizeof a, v), nb = snprintf(b, sizeof b, "%ld", v);
+        EXPECT(na == nb && strcmp(a, b) == 0, "%%ld of %ld: \"%s\", snprintf \"%s\"", v, a, b);
+    }
+    end_test();
+}
+
 static void test_text(void **state)
 {
     (void)state;
@@ -206,7 +222,7 @@ int main(int argc, char **argv)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_random_bits), cmocka_unit_test(test_magnitudes), cmocka_unit_test(test_decimals),
         cmocka_unit_test(test_ties), cmocka_unit_test(test_powers_of_ten), cmocka_unit_test(test_short_buffers),
-        cmocka_unit_test(test_text),
+        cmocka_unit_test(test_long), cmocka_unit_test(test_text),
     };
     return cmocka_run_group_tests_name("format", tests, NULL, NULL);
 }

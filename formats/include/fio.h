@@ -50,6 +50,8 @@ void fio_angle_header(FILE *fp, int njoints);
  * itself elsewhere. Thread-safe, no allocation. */
 int fio_format_g(char *buf, size_t size, double v, int prec);
 int fio_format_f(char *buf, size_t size, double v, int width, int prec);
+/* A long as "%ld" prints it. */
+int fio_format_long(char *buf, size_t size, long v);
 
 /* Text built in memory (rows, then written in one call). Ownership: data belongs to the
  * buffer and moves when it grows; zero-initialize ({ 0 }) to start, fio_text_free to end. A
