@@ -35,7 +35,7 @@ DEPFLAGS   := -MMD -MP
 # tools CI adds (sanitizer runtimes, valgrind, the browser for the report test).
 DEBS       := gcc make libc6-dev pkgconf liblapacke-dev liblapack-dev libblas-dev libcsv-dev \
               libnlopt-dev libgsl-dev libcmocka-dev libplplot17 plplot-driver-cairo python3 python3-numpy
-DEBS_CI    := clang libclang-rt-14-dev valgrind
+DEBS_CI    := clang libclang-rt-14-dev valgrind chromium
 
 # Flags from pkg-config, expanded only where a recipe uses them (so `make deps` runs before the
 # libraries exist without noise). libcsv ships no .pc file.
@@ -85,9 +85,14 @@ CLI_OBJ     := $(CLI_SRC:%.c=$(BUILD)/%.o)
 SONAME      := libflexid.so.$(SOVERSION)
 FUZZ_TARGETS := arm peaks sweep spec cli
 UNIT_TESTS  := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce \
-               $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads $(BUILD)/test_format
-CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli
-TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
+               $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads $(BUILD)/test_gravity \
+               $(BUILD)/test_sweep $(BUILD)/test_format
+CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli $(BUILD)/test_output_cli \
+               $(BUILD)/test_sweep_cli
+# statistical checks and campaigns that run many fits: too slow under valgrind, so not in memcheck
+TRUST_TESTS := $(BUILD)/test_trust $(BUILD)/test_campaign
+CLI_UNIT_TESTS := $(BUILD)/test_report
+TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(TRUST_TESTS) $(CLI_UNIT_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
 
 .PHONY: all test bench check-format deps deps-ci clean sanitize memcheck limits fuzz fuzzers help install uninstall \
         layers check-plplot
@@ -100,7 +105,7 @@ help:
 	@echo "make bench       model evaluation, fit and command-line figures against their goals"
 	@echo "make check-format the number formatter against snprintf on 10^8 values (minutes)"
 	@echo "make deps        install the Debian packages the build and tests need (as root)"
-	@echo "make deps-ci     the same and the checking tools of CI (clang, valgrind, numpy)"
+	@echo "make deps-ci     the same and the checking tools of CI (clang, valgrind, chromium)"
 	@echo "make install     PREFIX=$(PREFIX) DESTDIR=...: program, libraries, headers, pkg-config, man pages"
 	@echo "make uninstall   remove what make install put there"
 	@echo "make layers      which folder includes which (none includes a layer above it)"
@@ -167,14 +172,17 @@ $(BUILD)/flexid: $(BUILD)/cli/main.o $(CLI_OBJ) $(BUILD)/libflexid.a
 # unit tests per module; they link the static library (and look into the module's folder)
 UNIT_LINK = $(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) $(LIB_DEPS)
 $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce $(BUILD)/test_ident \
-$(BUILD)/test_threads $(BUILD)/test_format: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
+$(BUILD)/test_threads $(BUILD)/test_gravity $(BUILD)/test_sweep $(BUILD)/test_format: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
 $(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
 # black-box tests of the command line: they run $(BUILD)/flexid and link nothing of ours but
 # the test harness
-$(CLI_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/cli_harness.o $(BUILD)/tests/check_harness.o
+$(CLI_TESTS) $(TRUST_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/cli_harness.o $(BUILD)/tests/check_harness.o
 	$(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) -lm
+# tests of the command line's own layer (the reports, the pictures): its objects and PLplot at run time
+$(CLI_UNIT_TESTS): $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(CLI_OBJ) $(BUILD)/libflexid.a
+	$(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) $(LIB_DEPS) -ldl
 # fuzz targets: as replay tests (every seed and regression input, in `make test`) and as fuzzers
 $(BUILD)/tests/fuzz/replay_%.o: tests/fuzz/replay.c
 	@mkdir -p $(dir $@)
@@ -187,7 +195,7 @@ fuzzers: $(FUZZ_TARGETS:%=$(BUILD)/fuzz_%)
 
 test: $(BUILD)/flexid $(BUILD)/$(SONAME) $(TESTS)
 	@FLEXID=$(BUILD)/flexid BUILD=$(BUILD) CC="$(CC)" CFLAGS="$(CFLAGS)" MAKE="$(MAKE)" \
-	    sh tests/run.sh $(TESTS) -- tests/layers.sh tests/install.sh tests/python.sh
+	    sh tests/run.sh $(TESTS) -- tests/layers.sh tests/install.sh tests/python.sh tests/report.sh tests/browser.sh
 
 layers:
 	@sh tests/layers.sh

@@ -36,6 +36,34 @@ int cli_fail(int status, const char *fmt, ...)
 
 void cli_print_version(FILE *fp) { fprintf(fp, "flexid %s (model library %s)\n", FLEX_VERSION, flex_version()); }
 
+/* quoted when it is recorded: getopt_long reorders argv afterwards */
+static char command_line[8192];
+
+void cli_set_command_line(int argc, char **argv)
+{
+    size_t at = 0, len = sizeof command_line;
+    command_line[0] = '\0';
+    for (int i = 0; i < argc && at + 4 < len; i++) {
+        const char *a = argv[i];
+        /* quoted only when the shell would otherwise split or expand it */
+        int plain = *a != '\0' && strspn(a, "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-+=.,/:@%") == strlen(a);
+        if (i) command_line[at++] = ' ';
+        if (plain) at += (size_t)snprintf(command_line + at, len - at, "%s", a);
+        else {
+            command_line[at++] = '\'';
+            for (; *a && at + 6 < len; a++) {
+                if (*a == '\'') { memcpy(command_line + at, "'\\''", 4); at += 4; }
+                else command_line[at++] = *a;
+            }
+            command_line[at++] = '\'';
+        }
+        if (at >= len) at = len - 1;
+        command_line[at] = '\0';
+    }
+}
+
+void cli_command_line(char *buf, size_t len) { snprintf(buf, len, "%s", command_line); }
+
 /* ---------------------------------------------------------------- options */
 
 static const struct {
@@ -143,6 +171,7 @@ static char *read_file(const char *path, size_t *len)
     int saved = errno;
     fclose(fp);
     if (bad) { free(buf); errno = saved ? saved : EIO; return NULL; }
+    if (buf) buf[n] = '\0';   /* n < cap: the loop ends on a short read */
     *len = n;
     return buf;
 }
@@ -242,6 +271,21 @@ flex_arm *cli_load_arm_with(const cli_model_opts *o, int nextra, const char *con
 }
 
 flex_arm *cli_load_arm(const cli_model_opts *o) { return cli_load_arm_with(o, 0, NULL, NULL); }
+
+char *cli_arm_text(const cli_model_opts *o)
+{
+    size_t len;
+    if (!o->arm_path) {
+        const char *ref = flex_reference_text();
+        char *t = malloc(strlen(ref) + 1);
+        if (t) memcpy(t, ref, strlen(ref) + 1);
+        else cli_error("out of memory");
+        return t;
+    }
+    char *t = read_file(o->arm_path, &len);
+    if (!t) cli_error("%s: %s", o->arm_path, strerror(errno));
+    return t;
+}
 
 /* ---------------------------------------------------------------- values */
 

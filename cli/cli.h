@@ -66,6 +66,9 @@ int cli_parse(int argc, char **argv, const cli_command *cmd, cli_model_opts *o, 
  * matter otherwise; NULL after a message. */
 flex_arm *cli_load_arm(const cli_model_opts *o);
 flex_arm *cli_load_arm_with(const cli_model_opts *o, int nextra, const char *const *extra, const char *const *where);
+/* The description text of the arm o names (the --arm file, or the reference arm's), for
+ * writing a calibrated copy; NULL after a message. The caller frees it. */
+char *cli_arm_text(const cli_model_opts *o);
 
 /* ---------------------------------------------------------------- values */
 
@@ -83,5 +86,10 @@ static inline double cli_rad(double deg) { return deg * FLEX_DEG; }
 
 /* The program's version line ("flexid 0.3.0"). */
 void cli_print_version(FILE *fp);
+
+/* The command line as it was typed (main records it), shell-quoted into buf, for the reports
+ * that say how to make them again. */
+void cli_set_command_line(int argc, char **argv);
+void cli_command_line(char *buf, size_t len);
 
 #endif

@@ -3,7 +3,7 @@
  * shape across crossings, docs/model.md, "Frequencies and families"). */
 #include "cli.h"
 #include "commands.h"
-#include "plot.h"
+#include "figures.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -18,8 +18,9 @@ static const char freq_usage[] =
     "                   [--unit norm|Hz|rad/s] [--format table|csv] [--threads N]\n"
     "\n"
     "Natural frequencies and mode families (t tangential, r radial) of the arm linearized at\n"
-    "each configuration; rigid modes print 0, an unstable mode (gravity) prints minus its\n"
-    "growth rate. Angles in degrees, one per joint.\n"
+    "each configuration (under gravity at its static equilibrium: `flexid kin` prints the sag);\n"
+    "rigid modes print 0, an unstable mode (gravity) prints minus its growth rate. A buckled\n"
+    "arm (no stable equilibrium) fails with exit status 1. Angles in degrees, one per joint.\n"
     "\n"
     "  --arm FILE        arm description (docs/arm-format.md); default: the reference arm\n"
     "  --set NAME=VALUE  override a named parameter (repeatable)\n"
@@ -29,14 +30,17 @@ static const char freq_usage[] =
     "  --lock J,...      lock joints (added to a row's lock column)\n"
     "  --unit U          norm (multiples of omega, default), Hz or rad/s\n"
     "  --format F        table (default) or csv: config,theta*_deg,mode,family,freq,\n"
-    "                    mode_label (T1, R1: flexible modes counted by family)\n"
+    "                    mode_label,tshare (mode_label: T1, R1, flexible modes counted by\n"
+    "                    family; tshare: the tangential share of the mode's kinetic energy,\n"
+    "                    0..1, the family is t from 0.5 up)\n"
     "  --threads N       worker threads (default: one per core; the output is the same)\n"
     "\n"
     "A --configs file is read to its end before anything is printed: bad input prints no\n"
     "data at all.\n"
     "\n"
-    "Locking a joint brakes its rotor: a rigid joint's angle is held; behind a compliant gear\n"
-    "the link side still moves on the gear spring.\n";
+    "Locking a joint brakes its rotor: a rigid joint's angle is held (a joint without a gear,\n"
+    "or with gear=inf); behind a compliant gear (finite gear=) the link side still moves on\n"
+    "the gear spring.\n";
 
 static const char sweep_usage[] =
     "usage: flexid sweep [--arm FILE] [--set NAME=VALUE]... [--params-in FILE]\n"
@@ -49,10 +53,11 @@ static const char sweep_usage[] =
     "crossing branches keep their ids. Output: the columns of `flexid freq` and `track`.\n"
     "`--steps N` gives N configurations from --from to --to inclusive (N >= 2).\n"
     "`--plot FILE.svg|FILE.png` draws the frequencies along the sweep, one line per track,\n"
-    "coloured by family (the paper's Table 2 as a picture, crossings visible).\n"
-    "`--threads N` spreads the path over N threads (default: one per core): each block of\n"
-    "it is tracked on its own and joined to the one before by tracking its first point from\n"
-    "there, so the ids are those of one tracker along the whole path.\n";
+    "coloured by family and labelled with its id (the paper's Table 2 as a picture, crossings\n"
+    "visible), against the angle that moves most (or the row of --configs); rigid modes are\n"
+    "not drawn. `--threads N` spreads the path over N threads (default: one per core): each\n"
+    "block of it is tracked on its own and joined to the one before by tracking its first\n"
+    "point from there, so the ids are those of one tracker along the whole path.\n";
 
 /* Configurations go through in chunks of CHUNK rows, evaluated by the workers, each on its own
  * contiguous share, then printed in row order; so the output is the same whatever the number
@@ -94,7 +99,7 @@ struct freq_run_s {
     double *deg, *x;             /* n x njoints angles (degrees); abscissa for --plot */
     unsigned locks[CHUNK];
     int nm[CHUNK];
-    double *freq;                /* n x nmax */
+    double *freq, *tshare;       /* n x nmax: frequencies, tangential shares of kinetic energy */
     flex_family *fam;
     int *track;                  /* n x nmax: the workers' ids, then the sweep's */
     int limit;                   /* rows of the chunk that print (before the first failure) */
@@ -134,37 +139,52 @@ static int keep_mode(freq_run *r, double x, double f, int id, char fam)
     return 0;
 }
 
-/* The path of configurations as a picture: one line per track id, coloured by its family. */
-static int plot_path(const freq_run *r, const char *path, const char *xlabel, char *err, size_t errlen)
+/* The path of configurations as a picture: one line per track id, coloured by its family, its
+ * id written at its end; rigid modes (exact zeros) are not drawn. */
+static int plot_path(const freq_run *r, const cli_out *path, const char *title, const char *xlabel, char *err, size_t errlen)
 {
     int maxid = 0, rc = -1;
     for (int i = 0; i < r->nkept; i++) maxid = r->kid[i] > maxid ? r->kid[i] : maxid;
     plot_series *series = calloc((size_t)maxid + 1, sizeof *series);
+    plot_text *texts = calloc((size_t)maxid + 1, sizeof *texts);
+    char (*ids)[16] = calloc((size_t)maxid + 1, sizeof *ids);
     double *xs = malloc((size_t)r->nkept * sizeof *xs), *fs = malloc((size_t)r->nkept * sizeof *fs);
-    if (!series || !xs || !fs) { snprintf(err, errlen, "out of memory"); goto done; }
+    if (!series || !texts || !ids || !xs || !fs) { snprintf(err, errlen, "out of memory"); goto done; }
+    double x0 = INFINITY, x1 = -INFINITY;
+    for (int i = 0; i < r->nkept; i++) { x0 = fmin(x0, r->kx[i]); x1 = fmax(x1, r->kx[i]); }
+    if (!(x1 > x0)) { x0 -= 0.5; x1 += 0.5; }
     int off = 0, ns = 0, labelled_t = 0, labelled_r = 0;
     for (int id = 1; id <= maxid; id++) {   /* points of one track, in path order */
-        int n = 0, nt = 0;
+        int n = 0, nt = 0, last = -1;
         for (int i = 0; i < r->nkept; i++)
             if (r->kid[i] == id) {
                 xs[off + n] = r->kx[i];
-                fs[off + n++] = r->kf[i];
-                nt += r->kfam[i] == 't';
+                fs[off + n] = r->kf[i] != 0 ? r->kf[i] : NAN;   /* a rigid mode is no line at 0 */
+                if (r->kf[i] != 0) { nt += r->kfam[i] == 't'; last = off + n; }
+                n++;
             }
-        if (n == 0) continue;
+        if (last < 0) continue;
         int t = 2 * nt >= n;
         const char *label = NULL;
         if (t && !labelled_t++) label = "tangential";
         if (!t && !labelled_r++) label = "radial";
-        series[ns++] = (plot_series){ label, n, xs + off, fs + off, t ? PLOT_T : PLOT_R, PLOT_LINE };
+        series[ns] = (plot_series){ .label = label, .n = n, .x = xs + off, .y = fs + off, .color = t ? PLOT_T : PLOT_R,
+                                    .width = 1.4 };
+        snprintf(ids[ns], sizeof ids[ns], "%d", id);
+        texts[ns] = (plot_text){ .x = xs[last] + 0.008 * (x1 - x0), .y = fs[last], .text = ids[ns], .color = t ? PLOT_T : PLOT_R };
+        ns++;
         off += n;
     }
+    if (ns == 0) { snprintf(err, errlen, "%s: no flexible mode to draw (every mode is rigid)", cli_out_name(path)); goto done; }
     char ylabel[64];
     snprintf(ylabel, sizeof ylabel, "frequency [%s]", cli_unit_label(r->o));
-    plot_panel panel = { "Natural frequencies along the sweep (modes tracked by shape)", xlabel, ylabel, 0, 0, ns, series, 0 };
+    plot_panel panel = { .title = title, .xlabel = xlabel, .ylabel = ylabel, .nseries = ns, .series = series,
+                         .ntexts = ns, .texts = texts, .xmin = x0 - 0.02 * (x1 - x0), .xmax = x1 + 0.07 * (x1 - x0) };
     rc = plot_panels(path, 1, &panel, err, errlen);
 done:
     free(series);
+    free(texts);
+    free(ids);
     free(xs);
     free(fs);
     return rc;
@@ -179,7 +199,7 @@ static void header(const freq_run *r, fio_text *t)
             snprintf(name, sizeof name, ",theta%d_deg", j + 1);
             fio_text_puts(t, name);
         }
-        fio_text_puts(t, r->sweep ? ",mode,family,freq,mode_label,track\n" : ",mode,family,freq,mode_label\n");   /* track stays last */
+        fio_text_puts(t, r->sweep ? ",mode,family,freq,mode_label,tshare,track\n" : ",mode,family,freq,mode_label,tshare\n");   /* track stays last */
     } else {
         fio_text_pad(t, "config", -10);
         for (int j = 0; j < r->njoints; j++) {
@@ -334,6 +354,7 @@ static void evaluate_rows(freq_run *r, freq_worker *w, flex_ws *ws, flex_tracker
         r->nm[i] = nm;
         memcpy(&r->freq[(size_t)i * (size_t)r->nmax], flex_freqs(ws), (size_t)nm * sizeof(double));
         memcpy(&r->fam[(size_t)i * (size_t)r->nmax], flex_families(ws), (size_t)nm * sizeof(flex_family));
+        for (int m = 0; m < nm; m++) flex_mode_tshare(ws, m, &r->tshare[(size_t)i * (size_t)r->nmax + (size_t)m]);
     }
 }
 
@@ -384,6 +405,8 @@ static void format_block(void *ctx, int b, int t)
                 k += fio_format_g(row + k, 64, f, 10);   /* at most 17 bytes for %.10g */
                 row[k++] = ',';
                 for (const char *c = label; *c; c++) row[k++] = *c;
+                row[k++] = ',';
+                k += fio_format_g(row + k, 64, r->tshare[(size_t)i * (size_t)r->nmax + (size_t)m], 6);
                 if (r->sweep) {
                     row[k++] = ',';
                     k += fio_format_long(row + k, 24, ids[m]);
@@ -556,9 +579,10 @@ static int setup(freq_run *r)
     r->deg = malloc((size_t)CHUNK * (size_t)r->njoints * sizeof *r->deg);
     r->x = malloc(CHUNK * sizeof *r->x);
     r->freq = malloc((size_t)CHUNK * (size_t)r->nmax * sizeof *r->freq);
+    r->tshare = malloc((size_t)CHUNK * (size_t)r->nmax * sizeof *r->tshare);
     r->fam = malloc((size_t)CHUNK * (size_t)r->nmax * sizeof *r->fam);
     r->track = calloc((size_t)CHUNK * (size_t)r->nmax, sizeof *r->track);
-    if (!r->deg || !r->x || !r->freq || !r->fam || !r->track) return -1;
+    if (!r->deg || !r->x || !r->freq || !r->tshare || !r->fam || !r->track) return -1;
     if (r->sweep && (!(r->ws = flex_ws_new(r->arm)) || !(r->boundary = flex_tracker_new(r->nmax)))) return -1;
     for (int t = 0; t < r->threads; t++) {
         if (!(r->wws[t] = flex_ws_new(r->arm))) return -1;
@@ -589,6 +613,7 @@ static void teardown(freq_run *r)
     free(r->deg);
     free(r->x);
     free(r->freq);
+    free(r->tshare);
     free(r->fam);
     free(r->track);
     free(r->boundary_map);
@@ -694,8 +719,12 @@ static int freq_main(int argc, char **argv, int path)
     r->keep = plot != NULL;
     r->sweep = path;
     int rc = EXIT_OK;
-    char xlabel[96] = "configuration (row of the --configs file)", cerr[ERRLEN] = "";
+    char xlabel[256] = "configuration (row of the --configs file)", title[512], locks[96], cerr[ERRLEN] = "";
     if (!(r->arm = cli_load_arm(&o))) { free(r); return EXIT_USAGE; }
+    cli_outs *outs = cli_outs_new();
+    cli_outs_model_inputs(outs, &o);
+    cli_out *picture = cli_outs_add(outs, "--plot", plot, CLI_OUT_NAMED);
+    if ((rc = cli_outs_open(outs))) goto done;
     r->njoints = flex_arm_njoints(r->arm);
     r->unit = cli_unit_factor(&o, r->arm);
     r->threads = o.at ? 1 : o.threads > 0 ? o.threads : ident_default_threads();
@@ -703,6 +732,9 @@ static int freq_main(int argc, char **argv, int path)
         rc = cli_error("--lock %s", err);
         goto done;
     }
+    fig_locks_words(r->base_locks, r->njoints, locks, sizeof locks);
+    snprintf(title, sizeof title, "Natural frequencies along the rows of %s, %s (rows may lock more); labels: track ids",
+             o.configs ? fig_basename(o.configs) : "", locks);
     if (setup(r)) { rc = cli_error("out of memory"); goto done; }
 
     double a[FLEX_MAX_JOINTS], b[FLEX_MAX_JOINTS];
@@ -722,25 +754,37 @@ static int freq_main(int argc, char **argv, int path)
         if (cli_parse_angles(to, r->njoints, b, err, sizeof err)) { rc = cli_error("--to %s", err); goto done; }
         header(r, &t);
         if (emit(r, &t)) { rc = cli_error("writing the output failed"); goto done; }
-        int moving = -1, nmoving = 0;   /* one joint moving: plot against its angle */
-        for (int j = 0; j < r->njoints; j++)
-            if (a[j] != b[j]) { moving = j; nmoving++; }
-        if (nmoving == 1) snprintf(xlabel, sizeof xlabel, "theta%d [deg]", moving + 1);
-        else snprintf(xlabel, sizeof xlabel, "configuration, from (%s) to (%s) deg", from, to);
+        /* against the angle that moves most (the others move with it, in proportion) */
+        int moving = 0, nmoving = 0;
+        for (int j = 0; j < r->njoints; j++) {
+            nmoving += a[j] != b[j];
+            if (fabs(b[j] - a[j]) > fabs(b[moving] - a[moving])) moving = j;
+        }
+        int len = snprintf(xlabel, sizeof xlabel, "theta%d [deg]", moving + 1);
+        for (int j = 0, k = 0; j < r->njoints && nmoving > 1 && len < (int)sizeof xlabel; j++)
+            if (j != moving && a[j] != b[j])
+                len += snprintf(xlabel + len, sizeof xlabel - (size_t)len, "%s theta%d from %g to %g", k++ ? "," : "; with it",
+                                j + 1, a[j], b[j]);
+        char wa[160], wb[160];
+        fig_angles_words(a, r->njoints, wa, sizeof wa);
+        fig_angles_words(b, r->njoints, wb, sizeof wb);
+        snprintf(title, sizeof title, "Natural frequencies from %s to %s, %s; modes tracked by shape, labels: track ids", wa,
+                 wb, locks);
         for (long i = 0; i < n && rc == EXIT_OK; i++) {
             double deg[FLEX_MAX_JOINTS], s = (double)i / (double)(n - 1);
             char id[24];
             for (int j = 0; j < r->njoints; j++) deg[j] = a[j] + s * (b[j] - a[j]);
             snprintf(id, sizeof id, "%ld", i + 1);
-            add_row(r, id, deg, 0, nmoving == 1 ? deg[moving] : (double)(i + 1));
+            add_row(r, id, deg, 0, nmoving ? deg[moving] : (double)(i + 1));
             if ((r->n == CHUNK || i == n - 1) && (rc = run_chunk(r, cerr, sizeof cerr))) rc = cli_fail(rc, "%s", cerr);
         }
     }
     fio_text_free(&t);
     if (rc == EXIT_OK && r->ids.failed) rc = cli_error("out of memory");
-    if (rc == EXIT_OK && plot && plot_path(r, plot, xlabel, err, sizeof err)) rc = cli_error("--plot %s", err);
-    if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the output failed");
+    if (rc == EXIT_OK && picture && plot_path(r, picture, title, xlabel, err, sizeof err)) rc = cli_error("--plot %s", err);
+    if (rc == EXIT_OK) rc = cli_outs_commit(outs);
 done:
+    cli_outs_free(outs);
     teardown(r);
     flex_arm_free(r->arm);
     free(r);

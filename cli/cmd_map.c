@@ -3,7 +3,8 @@
  * first th3, then along th3 from each of those). */
 #include "cli.h"
 #include "commands.h"
-#include "plot.h"
+#include "figures.h"
+#include "map.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -41,6 +42,16 @@ static int parse_range(const char *opt, const char *s, double *a, double *b, lon
     return 0;
 }
 
+/* "th1 = 0 deg" (the joints other than 2 and 3 as --at gives them). */
+static const char *other_joints(const double *deg, int nj, char *buf, size_t len)
+{
+    size_t at = 0;
+    buf[0] = '\0';
+    for (int j = 0; j < nj && at < len; j++)
+        if (j != 1 && j != 2) at += (size_t)snprintf(buf + at, len - at, "%stheta%d = %g deg", at ? ", " : "", j + 1, deg[j]);
+    return buf;
+}
+
 /* The frequency the map shows at the current evaluation (NAN if there is none). */
 static double pick(const flex_ws *ws, long mode, long track, const int *ids, char family)
 {
@@ -56,37 +67,6 @@ static double pick(const flex_ws *ws, long mode, long track, const int *ids, cha
         if (++k == mode) return f[m];
     }
     return NAN;
-}
-
-typedef struct {
-    const char *plot, *r2, *r3;
-    long mode, track;
-    char family;
-} map_args;
-
-static int map_option(void *ctx, int id, const char *arg)
-{
-    map_args *a = ctx;
-    char err[512], *end = NULL;
-    switch (id) {
-    case OPT_TH2: a->r2 = arg; return 0;
-    case OPT_TH3: a->r3 = arg; return 0;
-    case OPT_MODE:
-        a->mode = strcmp(arg, "lowest") == 0 ? 1 : strtol(arg, &end, 10);
-        if ((end && *end) || a->mode < 1 || a->mode > FLEX_MAX_COORDS)
-            return cli_error("--mode %s: lowest or a flexible mode number from 1", arg);
-        return 0;
-    case OPT_TRACK: return cli_parse_long("--track", arg, 1, 100000, &a->track);
-    case OPT_FAMILY:
-        if (strcmp(arg, "t") && strcmp(arg, "r")) return cli_error("--family %s: t or r", arg);
-        a->family = arg[0];
-        return 0;
-    case OPT_PLOT:
-        if (plot_check_path(arg, err, sizeof err)) return cli_error("--plot %s", err);
-        a->plot = arg;
-        return 0;
-    }
-    return EXIT_USAGE;
 }
 
 /* The grid in blocks of contiguous th2 rows, taken by the workers in turn (--threads). With
@@ -148,34 +128,6 @@ static void map_block(void *ctx, int b, int t)
                 return;
             }
             job->z[i + job->n2 * j] = pick(ws, job->mode, job->track, ids, job->family) * job->unit;
-        }
-}
-
-static void map_format(void *ctx, int b, int t)
-{
-    (void)t;
-    map_job *job = ctx;
-    int lo, hi;
-    ident_share((int)job->n2, job->nblocks, b, &lo, &hi);
-    fio_text *out = &job->text[b];
-    for (long i = lo; i < hi; i++)
-        for (long j = 0; j < job->n3; j++) {
-            double v = job->z[i + job->n2 * j];
-            if (job->csv) {
-                fio_text_g(out, job->x[i], 10);
-                fio_text_char(out, ',');
-                fio_text_g(out, job->y[j], 10);
-                fio_text_char(out, ',');
-                if (isfinite(v)) fio_text_g(out, v, 10);
-            } else {
-                fio_text_f(out, job->x[i], 10, 4);
-                fio_text_char(out, ' ');
-                fio_text_f(out, job->y[j], 10, 4);
-                fio_text_char(out, ' ');
-                if (isfinite(v)) fio_text_f(out, v, 14, 6);
-                else fio_text_pad(out, "-", 14);
-            }
-            fio_text_char(out, '\n');
         }
 }
 
@@ -241,6 +193,124 @@ static void map_free(map_job *job)
     }
 }
 
+int map_grid(const flex_arm *arm, const map_what *w, double *deg, long n2, const double *x, long n3, const double *y,
+             double unit, double *z)
+{
+    map_job *job = calloc(1, sizeof *job);   /* large: per-block messages */
+    if (!job) return cli_error("out of memory");
+    *job = (map_job){ .x = x, .y = y, .n2 = n2, .n3 = n3, .mode = w->mode, .track = w->track, .family = w->family,
+                      .unit = unit, .deg0 = deg, .nj = flex_arm_njoints(arm), .want = w->track ? FLEX_WANT_SHAPES : 0,
+                      .z = z, .threads = w->threads > 0 ? w->threads : ident_default_threads() };
+    if (job->threads > n2) job->threads = (int)n2;
+    job->nblocks = MAP_BLOCKS_PER_THREAD * job->threads;
+    if (job->nblocks > MAP_MAX_BLOCKS) job->nblocks = MAP_MAX_BLOCKS;
+    if (job->nblocks > n2) job->nblocks = (int)n2;
+    int rc = map_run(job, arm, w->locks);
+    map_free(job);
+    free(job);
+    return rc;
+}
+
+/* The rows of the map, formatted in blocks of th2 rows over the threads, written in order. */
+typedef struct {
+    const double *x, *y, *z;
+    long n2, n3;
+    int csv, nblocks;
+    fio_text text[MAP_MAX_BLOCKS];
+} map_print;
+
+static void map_format(void *ctx, int b, int t)
+{
+    (void)t;
+    map_print *job = ctx;
+    int lo, hi;
+    ident_share((int)job->n2, job->nblocks, b, &lo, &hi);
+    fio_text *out = &job->text[b];
+    for (long i = lo; i < hi; i++)
+        for (long j = 0; j < job->n3; j++) {
+            double v = job->z[i + job->n2 * j];
+            if (job->csv) {
+                fio_text_g(out, job->x[i], 10);
+                fio_text_char(out, ',');
+                fio_text_g(out, job->y[j], 10);
+                fio_text_char(out, ',');
+                if (isfinite(v)) fio_text_g(out, v, 10);
+            } else {
+                fio_text_f(out, job->x[i], 10, 4);
+                fio_text_char(out, ' ');
+                fio_text_f(out, job->y[j], 10, 4);
+                fio_text_char(out, ' ');
+                if (isfinite(v)) fio_text_f(out, v, 14, 6);
+                else fio_text_pad(out, "-", 14);
+            }
+            fio_text_char(out, '\n');
+        }
+}
+
+static int map_write(const double *x, long n2, const double *y, long n3, const double *z, int csv, int threads)
+{
+    map_print *job = calloc(1, sizeof *job);
+    if (!job) return cli_error("out of memory");
+    *job = (map_print){ .x = x, .y = y, .z = z, .n2 = n2, .n3 = n3, .csv = csv };
+    if (threads < 1) threads = ident_default_threads();
+    job->nblocks = MAP_BLOCKS_PER_THREAD * threads;
+    if (job->nblocks > MAP_MAX_BLOCKS) job->nblocks = MAP_MAX_BLOCKS;
+    if (job->nblocks > n2) job->nblocks = (int)n2;
+    ident_run_blocks(threads, job->nblocks, map_format, job);
+    int bad = 0;
+    for (int b = 0; b < job->nblocks; b++) {
+        bad = bad || fio_text_write(&job->text[b], stdout);
+        fio_text_free(&job->text[b]);
+    }
+    free(job);
+    return bad ? cli_error("writing the output failed") : EXIT_OK;
+}
+
+void map_title(const map_what *w, const double *deg, int njoints, char *buf, size_t len)
+{
+    char what[96], lk[96], at[160];
+    if (w->track) snprintf(what, sizeof what, "Mode with track id %ld (followed by shape)", w->track);
+    else if (w->mode == 1) snprintf(what, sizeof what, "Lowest flexible mode");
+    else snprintf(what, sizeof what, "Flexible mode %ld", w->mode);
+    fig_locks_words(w->locks, njoints, lk, sizeof lk);
+    other_joints(deg, njoints, at, sizeof at);
+    snprintf(buf, len, "%s (%s) over theta2, theta3; %s%s%s", what,
+             w->track ? "either family" : w->family == 't' ? "tangential family" : w->family == 'r' ? "radial family"
+                                                                                          : "both families",
+             at, at[0] ? ", " : "", lk);
+}
+
+typedef struct {
+    const char *plot, *r2, *r3;
+    long mode, track;
+    char family;
+} map_args;
+
+static int map_option(void *ctx, int id, const char *arg)
+{
+    map_args *a = ctx;
+    char err[512], *end = NULL;
+    switch (id) {
+    case OPT_TH2: a->r2 = arg; return 0;
+    case OPT_TH3: a->r3 = arg; return 0;
+    case OPT_MODE:
+        a->mode = strcmp(arg, "lowest") == 0 ? 1 : strtol(arg, &end, 10);
+        if ((end && *end) || a->mode < 1 || a->mode > FLEX_MAX_COORDS)
+            return cli_error("--mode %s: lowest or a flexible mode number from 1", arg);
+        return 0;
+    case OPT_TRACK: return cli_parse_long("--track", arg, 1, 100000, &a->track);
+    case OPT_FAMILY:
+        if (strcmp(arg, "t") && strcmp(arg, "r")) return cli_error("--family %s: t or r", arg);
+        a->family = arg[0];
+        return 0;
+    case OPT_PLOT:
+        if (plot_check_path(arg, err, sizeof err)) return cli_error("--plot %s", err);
+        a->plot = arg;
+        return 0;
+    }
+    return EXIT_USAGE;
+}
+
 int cmd_map(int argc, char **argv)
 {
     static const struct option options[] = {
@@ -266,11 +336,14 @@ int cmd_map(int argc, char **argv)
     if (!arm) return EXIT_USAGE;
     int rc = EXIT_USAGE, nj = flex_arm_njoints(arm);
     double deg[FLEX_MAX_JOINTS] = { 0 }, *x = NULL, *y = NULL, *z = NULL;
-    unsigned locks = 0;
-    map_job *job = NULL;
+    map_what what = { .mode = mode, .track = track, .family = family, .threads = o.threads };
+    cli_outs *outs = cli_outs_new();
+    cli_outs_model_inputs(outs, &o);
+    cli_out *picture = cli_outs_add(outs, "--plot", plot, CLI_OUT_NAMED);
+    if (cli_outs_open(outs)) goto done;
     if (nj < 3) { cli_error("map: the arm has %d joints; the map varies joints 2 and 3", nj); goto done; }
     if (o.at && cli_parse_angles(o.at, nj, deg, err, sizeof err)) { cli_error("--at %s", err); goto done; }
-    if (o.lock && fio_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
+    if (o.lock && fio_parse_locks(o.lock, nj, &what.locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
     double unit = cli_unit_factor(&o, arm);
     x = malloc((size_t)n2 * sizeof *x);
     y = malloc((size_t)n3 * sizeof *y);
@@ -278,41 +351,26 @@ int cmd_map(int argc, char **argv)
     if (!x || !y || !z) { cli_error("out of memory"); goto done; }
     for (long i = 0; i < n2; i++) x[i] = a2 + (b2 - a2) * (double)i / (double)(n2 - 1);
     for (long j = 0; j < n3; j++) y[j] = a3 + (b3 - a3) * (double)j / (double)(n3 - 1);
-    job = calloc(1, sizeof *job);   /* large: per-worker messages and texts */
-    if (!job) { cli_error("out of memory"); goto done; }
-    *job = (map_job){ .x = x, .y = y, .n2 = n2, .n3 = n3, .mode = mode, .track = track, .family = family, .unit = unit,
-                      .deg0 = deg, .nj = nj, .want = track ? FLEX_WANT_SHAPES : 0, .z = z, .csv = o.csv,
-                      .threads = o.threads > 0 ? o.threads : ident_default_threads() };
-    if (job->threads > n2) job->threads = (int)n2;
-    job->nblocks = MAP_BLOCKS_PER_THREAD * job->threads;
-    if (job->nblocks > MAP_MAX_BLOCKS) job->nblocks = MAP_MAX_BLOCKS;
-    if (job->nblocks > n2) job->nblocks = (int)n2;
-    if ((rc = map_run(job, arm, locks)) != EXIT_OK) goto done;
+    if ((rc = map_grid(arm, &what, deg, n2, x, n3, y, unit, z)) != EXIT_OK) goto done;
     rc = EXIT_USAGE;
-    const char *what_unit = cli_unit_label(&o);
     if (plot) {
-        char title[160], zl[96];
-        if (track) snprintf(title, sizeof title, "Workspace map: tracked mode %ld", track);
-        else snprintf(title, sizeof title, "Workspace map: flexible mode %ld%s%s", mode, family ? " of family " : "",
-                      family == 't' ? "t" : family == 'r' ? "r" : "");
-        snprintf(zl, sizeof zl, "frequency [%s]", what_unit);
-        if (plot_map(plot, title, "theta2 [deg]", "theta3 [deg]", zl, (int)n2, (int)n3, x, y, z, err, sizeof err)) {
+        char title[512], zl[96];
+        map_title(&what, deg, nj, title, sizeof title);
+        snprintf(zl, sizeof zl, "frequency [%s]", cli_unit_label(&o));
+        if (plot_map(picture, title, "theta2 [deg]", "theta3 [deg]", zl, (int)n2, (int)n3, x, y, z, err, sizeof err)) {
             cli_error("--plot %s", err);
             goto done;
         }
     }
     if (o.csv) puts("theta2_deg,theta3_deg,freq");
     else printf("%10s %10s %14s\n", "theta2", "theta3", ident_unit_name(o.unit));
-    ident_run_blocks(job->threads, job->nblocks, map_format, job);
-    for (int t = 0; t < job->nblocks; t++)
-        if (fio_text_write(&job->text[t], stdout)) { cli_error("writing the output failed"); goto done; }
-    rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
+    if ((rc = map_write(x, n2, y, n3, z, o.csv, o.threads)) != EXIT_OK) goto done;
+    rc = cli_outs_commit(outs);
 done:
+    cli_outs_free(outs);
     free(x);
     free(y);
     free(z);
-    if (job) map_free(job);
-    free(job);
     flex_arm_free(arm);
     return rc;
 }

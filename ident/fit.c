@@ -16,6 +16,9 @@ static void free_results(ident_fit *f)
     free(f->start_status);
     free(f->cv_fold);
     free(f->cv_res);
+    free(f->missed);
+    f->missed = NULL;
+    f->nmissed = 0;
     f->start_f = f->start_x = NULL;
     f->start_status = NULL;
     f->cv_fold = NULL;
@@ -45,6 +48,7 @@ ident_fit *ident_fit_new(const flex_arm *arm, const ident_data *d)
     f->o.loss = IDENT_LOSS_L2;
     f->o.loss_scale = 0.05;
     f->o.unpaired = NAN;
+    ident_default_visibility(&f->o);
     return f;
 }
 
@@ -198,6 +202,20 @@ ident_status ident_fit_set_unpaired_cost(ident_fit *f, double cost)
     return IDENT_OK;
 }
 
+ident_status ident_fit_set_visibility(ident_fit *f, double visible_db, double clear_db, double missed_cost)
+{
+    if (!f) return IDENT_EINVAL;
+    f->errmsg[0] = '\0';
+    if (isnan(visible_db) || isnan(clear_db) || (visible_db >= 0 && !(clear_db >= 0 && clear_db <= visible_db)))
+        return fail(f, IDENT_EVALUE, "visibility %g dB and clear level %g dB: want 0 <= clear <= visible", visible_db, clear_db);
+    if (!(missed_cost >= 0 && isfinite(missed_cost)))
+        return fail(f, IDENT_EVALUE, "missed-mode cost %g must be >= 0", missed_cost);
+    f->o.visible_db = visible_db;
+    f->o.clear_db = clear_db;
+    f->o.missed_cost = missed_cost;
+    return IDENT_OK;
+}
+
 ident_status ident_fit_set_progress(ident_fit *f, void (*progress)(void *, int, int, double), void *ctx)
 {
     if (!f) return IDENT_EINVAL;
@@ -220,6 +238,9 @@ const char *ident_fit_get_algorithm(const ident_fit *f) { return f ? ident_algor
 int ident_fit_get_starts(const ident_fit *f) { return f ? ident_starts_of(&f->o) : 0; }
 unsigned long ident_fit_get_seed(const ident_fit *f) { return f ? f->o.seed : 0; }
 
+double ident_fit_get_visible_db(const ident_fit *f) { return f ? f->o.visible_db : -1; }
+double ident_fit_get_clear_db(const ident_fit *f) { return f ? f->o.clear_db : -1; }
+
 ident_loss ident_fit_get_loss(const ident_fit *f, double *scale)
 {
     if (scale) *scale = f ? f->o.loss_scale : 0;
@@ -238,6 +259,37 @@ ident_status ident_fit_residuals_now(ident_fit *f, const ident_data *d, ident_re
     ident_evaluator_free(&ev);
     flex_arm_free(arm);
     return st;
+}
+
+/* The missed modes at the fit arm's values (their count is in f->sum.after). */
+static ident_status collect_missed(ident_fit *f)
+{
+    int n = f->sum.after.missed;
+    if (n == 0) return IDENT_OK;
+    evaluator ev;
+    flex_arm *arm = flex_arm_copy(f->arm);
+    ident_missed *list = malloc((size_t)n * sizeof *list);
+    ident_status st = arm && list ? ident_evaluator_init(&ev, f->d, &f->o, arm) : IDENT_ENOMEM;
+    if (st) { flex_arm_free(arm); free(list); return fail(f, st, "out of memory"); }
+    ev.missed = list;
+    ev.missed_cap = n;
+    if (ident_evaluate(&ev, NULL, NULL, NULL) < 0) {
+        st = fail(f, IDENT_EMODEL, "%s", ev.err);
+        free(list);
+    } else {
+        f->missed = list;
+        f->nmissed = ev.nmissed;
+    }
+    ident_evaluator_free(&ev);
+    flex_arm_free(arm);
+    return st;
+}
+
+int ident_fit_missed(const ident_fit *f, ident_missed *out, int max)
+{
+    if (!f || !f->have_result) return 0;
+    for (int i = 0; out && i < f->nmissed && i < max; i++) out[i] = f->missed[i];
+    return f->nmissed;
 }
 
 ident_status ident_fit_cost(ident_fit *f, const double *values, double *cost, double *grad)
@@ -272,14 +324,26 @@ ident_status ident_fit_run(ident_fit *f)
     memset(&f->sum, 0, sizeof f->sum);
     ident_status st = ident_fit_residuals_now(f, f->d, f->before, &f->sum.before);
     if (st) return st;
-    int ns = ident_starts_of(o);
-    f->start_f = malloc((size_t)ns * sizeof *f->start_f);
-    f->start_x = malloc((size_t)ns * IDENT_MAX_FREE * sizeof *f->start_x);
-    f->start_status = malloc((size_t)ns * sizeof *f->start_status);
+    /* the default number of starts grows while few of them agree on the best minimum: doubled
+     * until AGREE starts reach it, up to IDENT_STARTS_AUTO_MAX (the same seed, the same points) */
+    enum { AGREE = 3 };
+    int ns = ident_starts_of(o), cap = o->starts == IDENT_STARTS_AUTO ? IDENT_STARTS_AUTO_MAX : ns;
+    if (cap < ns) cap = ns;
+    f->start_f = malloc((size_t)cap * sizeof *f->start_f);
+    f->start_x = malloc((size_t)cap * IDENT_MAX_FREE * sizeof *f->start_x);
+    f->start_status = malloc((size_t)cap * sizeof *f->start_status);
     if (!f->start_f || !f->start_x || !f->start_status) return fail(f, IDENT_ENOMEM, "out of memory");
-    f->nstarts = ns;
+    fit_opts run = *o;
+    run.starts = ns;
     search_result sr = { .start_f = f->start_f, .start_x = f->start_x, .start_status = f->start_status };
-    st = ident_search(f->arm, f->d, o, &sr, f->errmsg);
+    st = ident_search(f->arm, f->d, &run, &sr, f->errmsg);
+    f->nstarts = ns;
+    while (!st && !sr.stopped && ns < cap && ident_best_count(f, ns) < AGREE) {
+        sr.first = ns;
+        ns = run.starts = 2 * ns < cap ? 2 * ns : cap;
+        st = ident_search(f->arm, f->d, &run, &sr, f->errmsg);
+        f->nstarts = ns;
+    }
     if (st) return st;
     for (int j = 0; j < nf; j++) f->value[j] = ident_to_param(o, j, sr.best_x[j]);
     f->search_best = sr.best_f;
@@ -294,6 +358,7 @@ ident_status ident_fit_run(ident_fit *f)
     if (flex_arm_set_values(f->arm, nf, o->param, f->value) != FLEX_OK)
         return fail(f, IDENT_EMODEL, "%s", flex_arm_errmsg(f->arm));
     st = ident_fit_residuals_now(f, f->d, f->after, &f->sum.after);
+    if (!st) st = collect_missed(f);
     if (!st) st = ident_statistics(f, f->errmsg);
     if (st) return st;
     ident_basin_statistics(f);
@@ -318,6 +383,7 @@ ident_status ident_fit_evaluate(ident_fit *f)
     f->sum.best_start = -1;
     ident_status st = ident_fit_residuals_now(f, f->d, f->before, &f->sum.before);
     if (!st) st = ident_fit_residuals_now(f, f->d, f->after, &f->sum.after);
+    if (!st) st = collect_missed(f);
     if (!st) st = ident_statistics(f, f->errmsg);
     if (st) return st;
     ident_diagnose(f);

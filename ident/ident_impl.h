@@ -21,6 +21,7 @@ typedef struct {
     int line;
     int npeaks, cap;
     int *peak;                  /* indices into peaks, in the order added */
+    ident_test *test;           /* the test behind its peaks, or NULL */
 } data_config;
 
 typedef struct {
@@ -53,12 +54,17 @@ typedef struct {
     ident_loss loss;
     double loss_scale;
     double unpaired;                    /* NAN: that of a 100% residual */
+    double visible_db, clear_db;        /* levels of a test's modes (visibility.c); visible_db
+                                           < 0: pairing by family only */
+    double missed_cost;                 /* per clearly visible mode no peak took */
     void (*progress)(void *ctx, int done, int total, double best);
     void *progress_ctx;
     int (*cancel)(void *ctx);
     void *cancel_ctx;
 } fit_opts;
 
+/* The default levels of a test's modes: 60 dB visible, 20 dB clear, no cost (visibility.c). */
+void ident_default_visibility(fit_opts *o);
 /* The cost of leaving a peak of weight 1 unpaired under these settings. */
 double ident_unpaired_cost(const fit_opts *o);
 /* The loss's derivative as a weight: d cost / d rel = 2 rel ident_loss_weight (1 for l2). */
@@ -79,6 +85,8 @@ typedef struct {
     double *factor;                     /* per peak: model units -> the peak's unit */
     int omega_free;                     /* free-parameter number of omega, -1 if not free */
     double unpaired;                    /* cost of an unpaired peak of weight 1 */
+    ident_missed *missed;               /* when set, ident_evaluate lists the missed modes */
+    int missed_cap, nmissed;
     nlopt_opt opt;                      /* the running search, for a forced stop */
     double best_f, best_x[IDENT_MAX_FREE];
     int evals, calls, failed, stop;
@@ -93,6 +101,11 @@ typedef struct {
     double freq[FLEX_MAX_COORDS];
     flex_family fam[FLEX_MAX_COORDS];
     int mode_of[IDENT_MAX_PEAKS_PER_CONFIG];     /* per peak of the config, -1 unpaired */
+    /* with a test: each mode's level in its response (dB), the extra cost of pairing with it
+     * (INFINITY: never) and whether the test shows it clearly; the clear modes no peak took */
+    double level[FLEX_MAX_COORDS], extra[FLEX_MAX_COORDS];
+    unsigned char clear[FLEX_MAX_COORDS];
+    int nmissed, missed[FLEX_MAX_COORDS];
     double dl[IDENT_MAX_FREE][FLEX_MAX_COORDS];  /* d lambda_m / d p_j */
 } config_eval;
 
@@ -109,6 +122,9 @@ double ident_residual_slope(const evaluator *ev, const config_eval *ce, int c, i
 /* The objective at the arm's current parameters; with grad (nfree, natural units) its gradient
  * at the current pairing; with res every peak's outcome; with sum the summary. -1 on failure. */
 double ident_evaluate(evaluator *ev, double *grad, ident_residual *res, ident_summary *sum);
+/* The levels, the extra pairing costs and the clear modes of configuration c's test at the workspace's
+ * evaluation into ce: 1 done, 0 no test (or visibility off), -1 with ev->err. */
+int ident_visible_modes(evaluator *ev, int c, config_eval *ce);
 /* Put free-parameter values (natural units) into the arm as one vector; 0 ok, -1 non-physical. */
 int ident_apply_values(evaluator *ev, const double *values);
 
@@ -125,6 +141,8 @@ int ident_algorithm_global(int i);
 typedef struct {
     double *start_f, *start_x;
     int *start_status;
+    int first;                          /* starts before it are done already (a continued
+                                           search: their ends stay, the counts add up) */
     double best_x[IDENT_MAX_FREE];
     double best_f;
     int best_start, nlopt_status, stopped;
@@ -163,6 +181,8 @@ struct ident_fit_s {
     double corr[IDENT_MAX_FREE * IDENT_MAX_FREE];
     double sv[IDENT_MAX_FREE], sv_vec[IDENT_MAX_FREE * IDENT_MAX_FREE];
     ident_residual *before, *after;     /* npeaks each */
+    ident_missed *missed;               /* the missed modes at the optimum */
+    int nmissed;
     char *config_flag;                  /* nconfigs */
     /* every start of the last run, and the distinct minima among them */
     int nstarts;
@@ -188,6 +208,8 @@ ident_status ident_fit_residuals_now(ident_fit *f, const ident_data *d, ident_re
 /* The distinct minima among the starts of the last run, the best of them polished to the full
  * tolerance, and the optimum (f->value) the best polished one (basins.c). */
 ident_status ident_find_basins(ident_fit *f);
+/* How many of the first ns starts ended in the best one's minimum. */
+int ident_best_count(const ident_fit *f, int ns);
 /* Each minimum's RMS and likelihood ratio against the optimum, once the statistics are known. */
 void ident_basin_statistics(ident_fit *f);
 /* Standard errors, intervals, correlations, singular values, standardized residuals, flags
@@ -208,6 +230,9 @@ double ident_chisq_quantile(double p, double dof);   /* x with P(X <= x) = p */
 void ident_jacobi_svd(int m, int n, double *a, double *s, double *v);
 /* The number of peaks of d that take part (not ignored). */
 int ident_data_active_peaks(const ident_data *d);
+/* A copy of configuration c of src (angles, locks, test; no peaks) added to dst; its index into
+ * *ci. */
+ident_status ident_data_copy_config(ident_data *dst, const ident_data *src, int c, int *ci);
 /* A copy of configuration c alone. */
 ident_data *ident_data_only(const ident_data *d, int c);
 /* A fit with parameter j of f fixed at value (natural units) and the others free with f's

@@ -38,13 +38,15 @@ const char *flex_strerror(flex_status st)
     case FLEX_ELOCK: return "no such joint to lock";
     case FLEX_ELIMIT: return "arm too large";
     case FLEX_ESTATE: return "no such result: evaluate first (with shapes)";
+    case FLEX_EBUCKLED: return "no stable static equilibrium under gravity (buckled)";
     }
     return "unknown status";
 }
 
 /* ---------------------------------------------------------------- statements */
 
-typedef enum { C_ANY, C_NONNEG, C_POS } constraint;
+/* C_POS_INF: > 0, or +inf (a gear: rigid until a finite value is set). */
+typedef enum { C_ANY, C_NONNEG, C_POS, C_POS_INF } constraint;
 
 typedef struct {
     const char *key;
@@ -67,17 +69,21 @@ static const stmt_spec stmts[] = {
     { "joint", EL_JOINT, 1, 1, {
         { "offset", JF_OFFSET, C_ANY, 0, "joint offset" },
         { "inertia", JF_INERTIA, C_NONNEG, 0, "rotor inertia" },
-        { "gear", JF_GEAR, C_POS, 0, "gear stiffness" }, END_KEYS } },
+        { "gear", JF_GEAR, C_POS_INF, 0, "gear stiffness" }, END_KEYS } },
     { "rigid", EL_RIGID, 0, 0, {
         { "x", RF_X, C_ANY, 0, "offset" }, { "y", RF_Y, C_ANY, 0, "offset" },
         { "z", RF_Z, C_ANY, 0, "offset" }, END_KEYS } },
     { "rotate", EL_ROTATE, 0, 1, {
         { "angle", TF_ANGLE, C_ANY, NAN, "rotation angle" }, END_KEYS } },
+    /* each stiffness in one of two forms (kby or eiy, kbz or eiz, kt or gj), checked apart */
     { "flex", EL_FLEX, 1, 0, {
         { "length", FF_LENGTH, C_POS, NAN, "link length" },
         { "kby", FF_KBY, C_NONNEG, 0, "bending stiffness" },
         { "kbz", FF_KBZ, C_NONNEG, 0, "bending stiffness" },
-        { "kt", FF_KT, C_NONNEG, 0, "torsional stiffness" }, END_KEYS } },
+        { "kt", FF_KT, C_NONNEG, 0, "torsional stiffness" },
+        { "eiy", FF_EIY, C_NONNEG, 0, "bending rigidity" },
+        { "eiz", FF_EIZ, C_NONNEG, 0, "bending rigidity" },
+        { "gj", FF_GJ, C_NONNEG, 0, "torsional rigidity" }, END_KEYS } },
     { "body", EL_BODY, 1, 0, {
         { "mass", BF_MASS, C_NONNEG, 0, "mass" }, { "ixx", BF_IXX, C_NONNEG, 0, "inertia" },
         { "iyy", BF_IYY, C_NONNEG, 0, "inertia" }, { "izz", BF_IZZ, C_NONNEG, 0, "inertia" },
@@ -101,6 +107,7 @@ flex_arm *flex_arm_new(void)
     if (arm) {
         arm->omega = (flex_value){ -1, 1.0 };
         arm->gravity = (flex_value){ -1, 0.0 };
+        arm->gravity_pose = FLEX_POSE_EQUILIBRIUM;
     }
     return arm;
 }
@@ -124,11 +131,34 @@ const char *flex_arm_source(const flex_arm *arm) { return arm ? arm->source : ""
 
 static int check_value(constraint c, double v)
 {
+    if (c == C_POS_INF && v == INFINITY) return 1;
     if (!isfinite(v) || fabs(v) > FLEX_VALUE_MAX) return 0;
     if (c == C_NONNEG) return v >= 0;
-    if (c == C_POS) return v > 0;
+    if (c == C_POS || c == C_POS_INF) return v > 0;
     return 1;
 }
+
+static const char *constraint_text(constraint c)
+{
+    switch (c) {
+    case C_POS: return "> 0 and <= 1e50";
+    case C_NONNEG: return ">= 0 and <= 1e50";
+    case C_POS_INF: return "> 0 and <= 1e50, or inf (rigid)";
+    case C_ANY: break;
+    }
+    return "finite, at most 1e50 in magnitude";
+}
+
+double flex_link_stiffness(const double *pv, const flex_elem *e, double k[3])
+{
+    double len = flex_value_of(pv, e->field[FF_LENGTH]);
+    /* E I / L^3 and G J / L: the tip stiffness of the cantilever blocks (docs/model.md) */
+    k[0] = e->physical & 1 ? flex_value_of(pv, e->field[FF_EIY]) / (len * len * len) : flex_value_of(pv, e->field[FF_KBY]);
+    k[1] = e->physical & 2 ? flex_value_of(pv, e->field[FF_EIZ]) / (len * len * len) : flex_value_of(pv, e->field[FF_KBZ]);
+    k[2] = e->physical & 4 ? flex_value_of(pv, e->field[FF_GJ]) / len : flex_value_of(pv, e->field[FF_KT]);
+    return len;
+}
+
 
 /* An inertia tensor must be positive semi-definite (all principal minors >= 0). */
 static int inertia_psd(const double *pv, const flex_elem *e)
@@ -154,10 +184,17 @@ static flex_status check_elem(const flex_arm *arm, const double *pv, const flex_
             char via[FLEX_NAMELEN + 16] = "";
             if (fv->param >= 0) snprintf(via, sizeof via, " (parameter %s)", arm->param_name[fv->param]);
             return flex_fail(msg, FLEX_EVALUE, "%s:%d: %s %s=%g%s must be %s", arm->source, e->line,
-                             k->what, k->key, v, via,
-                             k->check == C_POS ? "> 0 and <= 1e50" : k->check == C_NONNEG ? ">= 0 and <= 1e50"
-                                                                           : "finite, at most 1e50 in magnitude");
+                             k->what, k->key, v, via, constraint_text(k->check));
         }
+    }
+    if (e->kind == EL_FLEX) {   /* E I / L^3 from a rigidity and a short link can be too large */
+        double kk[3];
+        flex_link_stiffness(pv, e, kk);
+        for (int i = 0; i < 3; i++)
+            if (!(kk[i] <= FLEX_VALUE_MAX))
+                return flex_fail(msg, FLEX_EVALUE, "%s:%d: %s stiffness %g (from %s and the length) is above 1e50",
+                                 arm->source, e->line, i == 2 ? "torsional" : "bending", kk[i],
+                                 i == 0 ? "eiy" : i == 1 ? "eiz" : "gj");
     }
     if (e->kind == EL_BODY && !inertia_psd(pv, e))
         return flex_fail(msg, FLEX_EVALUE, "%s:%d: inertia tensor is not positive semi-definite",
@@ -214,8 +251,8 @@ flex_status flex_arm_set_values(flex_arm *arm, int n, const int *index, const do
     for (int k = 0; k < n; k++) {
         int i = index[k];
         if (i < 0 || i >= arm->nparams) return fail(arm, FLEX_EINVAL, "parameter index %d out of range", i);
-        if (!isfinite(value[k]))
-            return fail(arm, FLEX_EVALUE, "%s=%g: not a finite number", arm->param_name[i], value[k]);
+        if (isnan(value[k]) || value[k] == -INFINITY)   /* +inf: a rigid gear, checked below */
+            return fail(arm, FLEX_EVALUE, "%s=%g: not a number or +inf", arm->param_name[i], value[k]);
         pv[i] = value[k];
     }
     /* checked as a whole: values that only together make a physical arm are accepted */
@@ -259,6 +296,18 @@ int flex_arm_njoints(const flex_arm *arm) { return arm ? arm->njoints : 0; }
 int flex_arm_ncoords(const flex_arm *arm) { return arm ? arm->ncoords : 0; }
 int flex_arm_nbodies(const flex_arm *arm) { return arm ? arm->nbodies : 0; }
 double flex_arm_omega(const flex_arm *arm) { return arm ? flex_value_of(arm->param_value, arm->omega) : 0; }
+double flex_arm_gravity(const flex_arm *arm) { return arm ? flex_value_of(arm->param_value, arm->gravity) : 0; }
+flex_gravity_pose flex_arm_gravity_pose(const flex_arm *arm) { return arm ? arm->gravity_pose : FLEX_POSE_EQUILIBRIUM; }
+
+flex_status flex_arm_set_gravity_pose(flex_arm *arm, flex_gravity_pose pose)
+{
+    if (!arm) return FLEX_EINVAL;
+    arm->errmsg[0] = '\0';
+    if (pose != FLEX_POSE_EQUILIBRIUM && pose != FLEX_POSE_UNDEFLECTED)
+        return fail(arm, FLEX_EINVAL, "gravity pose %d: neither equilibrium nor undeflected", (int)pose);
+    arm->gravity_pose = pose;
+    return FLEX_OK;
+}
 int flex_arm_omega_param(const flex_arm *arm) { return arm ? arm->omega.param : -1; }
 
 const char *flex_arm_coord_name(const flex_arm *arm, int i)
@@ -297,8 +346,7 @@ int flex_arm_body_index(const flex_arm *arm, const char *name)
 int flex_arm_joint_input(const flex_arm *arm, int joint)
 {
     if (!arm || joint < 1 || joint > arm->njoints) return -1;
-    const flex_elem *e = &arm->elem[arm->joint_elem[joint - 1]];
-    return e->coord + (e->geared ? 1 : 0);
+    return flex_input_coord(arm, arm->param_value, joint - 1);
 }
 
 /* ---------------------------------------------------------------- reading */
@@ -313,12 +361,13 @@ static int is_identifier(const char *s)
     return 1;
 }
 
+/* A finite number or +inf ("inf": a rigid gear; the checks refuse it everywhere else). */
 static int parse_number(const char *s, double *v)
 {
     char *end;
     errno = 0;
     *v = strtod(s, &end);
-    return end != s && *end == '\0' && errno == 0 && isfinite(*v);
+    return end != s && *end == '\0' && errno == 0 && (isfinite(*v) || *v == INFINITY);
 }
 
 /* A field value: a number, or a parameter declared earlier. */
@@ -378,7 +427,7 @@ static flex_status parse_element(flex_arm *arm, const stmt_spec *s, char **words
                 return fail(arm, FLEX_ESYNTAX, "%s: bad name \"%s\"", where, name);
         first = 2;
     }
-    int seen[FLEX_MAX_FIELDS + 1] = { 0 };
+    int seen[FLEX_MAX_FIELDS] = { 0 };
     int axis_seen = 0;
     for (int i = first; i < nw; i++) {
         char *eq = strchr(words[i], '=');
@@ -395,31 +444,43 @@ static flex_status parse_element(flex_arm *arm, const stmt_spec *s, char **words
         }
         int k = 0;
         while (s->keys[k].key && strcmp(s->keys[k].key, key) != 0) k++;
-        if (s->kind == EL_FLEX && strcmp(key, "kb") == 0) {
-            if (seen[FLEX_MAX_FIELDS]++ || seen[FF_KBY] || seen[FF_KBZ])
+        if (s->kind == EL_FLEX && (strcmp(key, "kb") == 0 || strcmp(key, "ei") == 0)) {
+            int y = key[0] == 'k' ? FF_KBY : FF_EIY, z = key[0] == 'k' ? FF_KBZ : FF_EIZ;   /* both planes */
+            if (seen[y]++ || seen[z]++)
                 return fail(arm, FLEX_ESYNTAX, "%s: bending stiffness given twice", where);
-            flex_status st = parse_value(arm, val, &e->field[FF_KBY], where);
+            flex_status st = parse_value(arm, val, &e->field[y], where);
             if (st) return st;
-            e->field[FF_KBZ] = e->field[FF_KBY];
+            e->field[z] = e->field[y];
             continue;
         }
         if (!s->keys[k].key)
             return fail(arm, FLEX_ESYNTAX, "%s: unknown key \"%s\" for %s", where, key, s->word);
         int slot = s->keys[k].slot;
-        if (seen[slot]++ || (s->kind == EL_FLEX && (slot == FF_KBY || slot == FF_KBZ)
-                             && seen[FLEX_MAX_FIELDS]))
-            return fail(arm, FLEX_ESYNTAX, "%s: %s given twice", where, key);
+        if (seen[slot]++) return fail(arm, FLEX_ESYNTAX, "%s: %s given twice", where, key);
         flex_status st = parse_value(arm, val, &e->field[slot], where);
         if (st) return st;
         if (s->kind == EL_JOINT && slot == JF_GEAR) e->geared = 1;
     }
     if (s->has_axis && !axis_seen)
         return fail(arm, FLEX_ESYNTAX, "%s: %s needs axis=x|y|z", where, s->word);
+    if (s->kind == EL_FLEX) {
+        /* every stiffness given, in exactly one form: an omitted one is no silent free link */
+        static const int stiff[3] = { FF_KBY, FF_KBZ, FF_KT }, rigid[3] = { FF_EIY, FF_EIZ, FF_GJ };
+        static const char *const what[3] = { "bending along y: kby= (E I / L^3) or eiy= (E I)",
+                                              "bending along z: kbz= (E I / L^3) or eiz= (E I)",
+                                              "torsion: kt= (G J / L) or gj= (G J)" };
+        for (int i = 0; i < 3; i++) {
+            if (seen[stiff[i]] && seen[rigid[i]])
+                return fail(arm, FLEX_ESYNTAX, "%s: the stiffness of %s, not both", where, what[i]);
+            if (!seen[stiff[i]] && !seen[rigid[i]])
+                return fail(arm, FLEX_ESYNTAX, "%s: flex needs the stiffness of %s (kb= or ei= set both "
+                            "bending planes; 0 makes the link free in that direction)", where, what[i]);
+            if (seen[rigid[i]]) e->physical |= 1 << i;   /* the unused form takes 0 below */
+        }
+    }
     for (int k = 0; s->keys[k].key; k++) {
         int slot = s->keys[k].slot;
-        if (seen[slot] || (s->kind == EL_FLEX && (slot == FF_KBY || slot == FF_KBZ)
-                           && seen[FLEX_MAX_FIELDS]))
-            continue;
+        if (seen[slot]) continue;
         if (isnan(s->keys[k].fallback))
             return fail(arm, FLEX_ESYNTAX, "%s: %s needs %s=", where, s->word, s->keys[k].key);
         e->field[slot] = (flex_value){ -1, s->keys[k].fallback };
@@ -437,8 +498,12 @@ static flex_status parse_element(flex_arm *arm, const stmt_spec *s, char **words
         e->coord = arm->ncoords;
         snprintf(arm->joint_name[arm->njoints], FLEX_NAMELEN, "%s", name);
         arm->joint_elem[arm->njoints++] = arm->nelems;
-        st = add_coord(arm, CO_JOINT, e->axis, name, where);
         snprintf(cname, sizeof cname, "%s_rotor", name);
+        if (e->geared && name_taken(arm, cname))
+            return fail(arm, FLEX_ESYNTAX, "%s: the rotor coordinate \"%s\" of joint %s: that name is taken", where,
+                        cname, name);
+        st = add_coord(arm, CO_JOINT, e->axis, name, where);
+        e->rotor = e->geared ? arm->ncoords : -1;
         if (!st && e->geared) st = add_coord(arm, CO_ROTOR, e->axis, cname, where);
         break;
     case EL_FLEX: {
@@ -497,25 +562,82 @@ static flex_status parse_line(flex_arm *arm, char *text, const char *source, int
         if (flex_arm_param_index(arm, words[1]) >= 0)
             return fail(arm, FLEX_ESYNTAX, "%s: parameter \"%s\" declared twice", where, words[1]);
         if (!parse_number(words[2], &v))
-            return fail(arm, FLEX_ESYNTAX, "%s: parameter value \"%s\" is not a finite number",
+            return fail(arm, FLEX_ESYNTAX, "%s: parameter value \"%s\" is not a finite number or inf",
                         where, words[2]);
         if (arm->nparams >= FLEX_MAX_PARAMS)
             return fail(arm, FLEX_ELIMIT, "%s: more than %d parameters", where, FLEX_MAX_PARAMS);
         snprintf(arm->param_name[arm->nparams], FLEX_NAMELEN, "%s", words[1]);
+        arm->param_line[arm->nparams] = line;
         arm->param_value[arm->nparams++] = v;
         return FLEX_OK;
     }
     if (strcmp(words[0], "omega") == 0 || strcmp(words[0], "gravity") == 0) {
-        int *seen = words[0][0] == 'o' ? &arm->omega_line : &arm->gravity_line;
-        if (nw != 2) return fail(arm, FLEX_ESYNTAX, "%s: expected: %s VALUE", where, words[0]);
+        int grav = words[0][0] == 'g', *seen = grav ? &arm->gravity_line : &arm->omega_line;
+        if (nw != 2 && !(grav && nw == 3))
+            return fail(arm, FLEX_ESYNTAX, "%s: expected: %s", where,
+                        grav ? "gravity VALUE [linearize=equilibrium|undeflected]" : "omega VALUE");
         if (*seen) return fail(arm, FLEX_ESYNTAX, "%s: %s given twice (line %d)", where, words[0], *seen);
+        if (nw == 3) {
+            if (strcmp(words[2], "linearize=equilibrium") == 0) arm->gravity_pose = FLEX_POSE_EQUILIBRIUM;
+            else if (strcmp(words[2], "linearize=undeflected") == 0) arm->gravity_pose = FLEX_POSE_UNDEFLECTED;
+            else
+                return fail(arm, FLEX_ESYNTAX, "%s: expected linearize=equilibrium or linearize=undeflected, got "
+                            "\"%.40s\"", where, words[2]);
+        }
         *seen = line;
-        return parse_value(arm, words[1], words[0][0] == 'o' ? &arm->omega : &arm->gravity, where);
+        return parse_value(arm, words[1], grav ? &arm->gravity : &arm->omega, where);
     }
     for (int i = 0; i < NSTMTS; i++)
         if (strcmp(words[0], stmts[i].word) == 0)
             return parse_element(arm, &stmts[i], words, nw, where, line);
     return fail(arm, FLEX_ESYNTAX, "%s: unknown statement \"%.40s\"", where, words[0]);
+}
+
+/* Rotor coordinates move no body: numbered after all the others (in joint order), they stay out
+ * of every body's list of coordinates, so that the loops over those see only coordinates that
+ * move it, and an arm's other coordinates keep their places whether its drives have gears or not.
+ * Returns the number of coordinates before the rotors. */
+static int rotors_last(flex_arm *arm)
+{
+    flex_coord sorted[FLEX_MAX_COORDS];
+    int map[FLEX_MAX_COORDS], k = 0;
+    for (int pass = 0; pass < 2; pass++)
+        for (int c = 0; c < arm->ncoords; c++)
+            if ((arm->coord[c].kind == CO_ROTOR) == pass) {
+                map[c] = k;
+                sorted[k++] = arm->coord[c];
+            }
+    memcpy(arm->coord, sorted, (size_t)arm->ncoords * sizeof *sorted);
+    int moving = 0;
+    for (int c = 0; c < arm->ncoords; c++) moving += arm->coord[c].kind != CO_ROTOR;
+    for (int i = 0; i < arm->nelems; i++) {
+        flex_elem *e = &arm->elem[i];
+        if (e->kind == EL_JOINT) {
+            if (e->geared) e->rotor = map[e->rotor];
+            e->coord = map[e->coord];
+        } else if (e->kind == EL_FLEX) {
+            e->coord = map[e->coord];   /* its five stay together */
+        }
+    }
+    return moving;
+}
+
+/* A declared parameter that nothing uses is a mistake that would pass silently: `param g 0.3`
+ * without `gravity g` leaves gravity off, a stiffness parameter a field forgot to name changes
+ * nothing when set or fitted. */
+static flex_status check_params_used(flex_arm *arm)
+{
+    for (int p = 0; p < arm->nparams; p++) {
+        int used = arm->omega.param == p || arm->gravity.param == p;
+        for (int i = 0; i < arm->nelems && !used; i++)   /* the slots of each element's kind only */
+            for (const key_spec *k = spec_of(arm->elem[i].kind)->keys; k->key && !used; k++)
+                used = arm->elem[i].field[k->slot].param == p;
+        if (!used)
+            return fail(arm, FLEX_ESYNTAX, "%s:%d: parameter \"%s\" is declared but no statement uses it (a parameter "
+                        "acts only through a field that names it; gravity needs `gravity %s`)", arm->source,
+                        arm->param_line[p], arm->param_name[p], arm->param_name[p]);
+    }
+    return FLEX_OK;
 }
 
 flex_status flex_arm_read(flex_arm *arm, const char *text, size_t len, const char *source)
@@ -547,9 +669,11 @@ flex_status flex_arm_read(flex_arm *arm, const char *text, size_t len, const cha
     if (!st && arm->njoints == 0) st = fail(arm, FLEX_ESYNTAX, "%s: the arm has no joint", source);
     if (!st && arm->nbodies == 0) st = fail(arm, FLEX_ESYNTAX, "%s: the arm has no body", source);
     if (!st) st = flex_arm_check(arm, arm->param_value, arm->errmsg);
+    if (!st) st = check_params_used(arm);
+    int nmoving = st ? 0 : rotors_last(arm);
     for (int b = 0; !st && b < arm->nbodies; b++) {   /* the coordinates that move body b */
         int nc = 0;
-        while (nc < arm->ncoords && arm->coord[nc].elem < arm->body_elem[b]) nc++;
+        while (nc < nmoving && arm->coord[nc].elem < arm->body_elem[b]) nc++;
         arm->body_ncoords[b] = nc;
     }
     if (st) {
@@ -559,6 +683,7 @@ flex_status flex_arm_read(flex_arm *arm, const char *text, size_t len, const cha
         memcpy(arm->errmsg, keep, sizeof keep);
         arm->omega = (flex_value){ -1, 1.0 };
         arm->gravity = (flex_value){ -1, 0.0 };
+        arm->gravity_pose = FLEX_POSE_EQUILIBRIUM;
     }
     return st;
 }

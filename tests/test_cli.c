@@ -11,6 +11,7 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -378,7 +379,17 @@ struct freq_case {
     const char *config;    /* expected config column, NULL: do not check */
     unsigned flags;        /* STD_HEADER ... */
     struct expect e;
+    int undeflected;       /* run with --arm LEGACY_ARM (gravity linearize=undeflected) */
 };
+
+/* The reference arm with the legacy linearization of gravity at the undeflected pose. */
+static const char LEGACY_ARM[] =
+    "param j1 0.01342\nparam j2 0.03728\nparam j3 0.01342\nparam m 0.3846\nparam l 1.0\n"
+    "param k 1.0\nparam kt 0.75\nparam jtip 0\nparam kt3 1\nparam g 0\nparam omega 7.631\n"
+    "omega omega\ngravity g linearize=undeflected\n"
+    "joint th1 axis=z inertia=j1\nrigid z=1\njoint th2 axis=y offset=-90 inertia=j2\n"
+    "flex 2 length=l kb=k kt=kt\nbody elbow mass=m\njoint th3 axis=y inertia=j3\n"
+    "flex 3 length=1 kb=1 kt=kt3\nbody tip mass=1 iyy=jtip izz=jtip\n";
 
 /* Data runs ask for CSV explicitly; whether CSV is also the default is a test of its own. */
 static const char *const AS_CSV[] = {"--format", "csv", NULL};
@@ -387,7 +398,19 @@ static void run_freq_case(const struct freq_case *fc)
 {
     struct run r;
     struct modes ms;
-    run_lists(&r, fc->args, AS_CSV);
+    char legacy[4096];
+    const char *args[24];
+    size_t na = 0;
+    if (fc->undeflected) {
+        tmp_text(legacy, sizeof legacy, "legacy-gravity.arm", LEGACY_ARM);
+        args[na++] = fc->args[0];
+        args[na++] = "--arm";
+        args[na++] = legacy;
+    }
+    for (size_t i = fc->undeflected ? 1 : 0; fc->args[i]; i++)
+        args[na++] = fc->args[i];
+    args[na] = NULL;
+    run_lists(&r, args, AS_CSV);
     if (expect_ok(&r, fc->name) && parse_modes(&r, &ms, fc->flags)) {
         CHECK(&r, block_end(&ms, 0) == ms.n, "%s: rows of more than one configuration", fc->name);
         for (size_t i = 0; fc->config && i < ms.n; i++)
@@ -454,21 +477,39 @@ static const struct freq_case notes_extras[] = {
      .config = "at", .flags = STD_HEADER,
      .e = {.th = {0, 60, 60}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 6,
            .flex = JTIP_LOCKED, .rel = 1e-4}},
-    {.name = "notes 8: --set g=0.3 --lock 2,3 at 0,56.27,62.20",
+    /* the legacy linearization at the undeflected pose, with the numbers it always gave */
+    {.name = "legacy gravity: --set g=0.3 --lock 2,3 at 0,56.27,62.20",
      .args = {"freq", "--at", "0,56.27,62.20", "--set", "g=0.3", "--lock", "2,3", NULL},
      .config = "at", .flags = STD_HEADER,
      .e = {.th = {0, 56.27, 62.20}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 4,
-           .flex = {R(0.6983), T(2.9799), R(3.0590), T(12.7666)}, .rel = 1e-4}},
-    {.name = "notes 8: --set g=0.3 --lock 2,3 at 0,90,0",
+           .flex = {R(0.6983), T(2.9799), R(3.0590), T(12.7666)}, .rel = 1e-4}, .undeflected = 1},
+    {.name = "legacy gravity: --set g=0.3 --lock 2,3 at 0,90,0",
      .args = {"freq", "--at", "0,90,0", "--set", "g=0.3", "--lock", "2,3", NULL},
      .config = "at", .flags = STD_HEADER,
      .e = {.th = {0, 90, 0}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 4,
-           .flex = {R(0.6011), T(3.9387), R(6.0837), T(16.6106)}, .rel = 1e-4}},
-    {.name = "notes 8, lock given as 3,2 and --set twice",
+           .flex = {R(0.6011), T(3.9387), R(6.0837), T(16.6106)}, .rel = 1e-4}, .undeflected = 1},
+    {.name = "legacy gravity, lock given as 3,2 and --set twice",
      .args = {"freq", "--set", "g=0.1", "--at", "0,90,0", "--set", "g=0.3", "--lock", "3,2", NULL},
      .config = "at", .flags = STD_HEADER,
      .e = {.th = {0, 90, 0}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 4,
-           .flex = {R(0.6011), T(3.9387), R(6.0837), T(16.6106)}, .rel = 1e-4}},
+           .flex = {R(0.6011), T(3.9387), R(6.0837), T(16.6106)}, .rel = 1e-4}, .undeflected = 1},
+    /* notes 8: linearized at the static equilibrium (the default); the sag gives the tip's motion
+     * along link 3 inertia, one very high mode more */
+    {.name = "notes 8: --set g=0.3 --lock 2,3 at 0,56.27,62.20",
+     .args = {"freq", "--at", "0,56.27,62.20", "--set", "g=0.3", "--lock", "2,3", NULL},
+     .config = "at", .flags = STD_HEADER,
+     .e = {.th = {0, 56.27, 62.20}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 5,
+           .flex = {R(0.8660), T(2.6009), R(2.6126), T(14.2217), R(71.7993)}, .rel = 1e-4}},
+    {.name = "notes 8: --set g=0.3 --lock 2,3 at 0,90,0",
+     .args = {"freq", "--at", "0,90,0", "--set", "g=0.3", "--lock", "2,3", NULL},
+     .config = "at", .flags = STD_HEADER,
+     .e = {.th = {0, 90, 0}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 5,
+           .flex = {R(0.6723), T(3.7542), R(4.9123), T(16.5301), R(35.1636)}, .rel = 1e-4}},
+    {.name = "notes 8, lock given as 3,2 and --set twice",
+     .args = {"freq", "--set", "g=0.1", "--at", "0,90,0", "--set", "g=0.3", "--lock", "3,2", NULL},
+     .config = "at", .flags = STD_HEADER,
+     .e = {.th = {0, 90, 0}, .check_th = 1, .nzero = 1, .nzero_t = 1, .nflex = 5,
+           .flex = {R(0.6723), T(3.7542), R(4.9123), T(16.5301), R(35.1636)}, .rel = 1e-4}},
 };
 
 /* ------------------------------------------------------------------------------------------
@@ -513,30 +554,39 @@ static void test_freq_tip_inertia_gravity(void **state)
         run_freq_case(&notes_extras[i]);
 
     /* Free shoulder, arm held up: an inverted pendulum, so at least one unstable mode,
-     * printed as minus its growth rate; joint 1 stays a rigid mode (gravity is along its axis). */
+     * printed as minus its growth rate; joint 1 stays a rigid mode (gravity is along its axis).
+     * Linearized at the undeflected pose (legacy) 7 modes, at the equilibrium 8. */
     struct run r;
     struct modes ms;
-    const char *what = "g=0.3 unlocked at 0,60,60";
-    flexid(&r, "freq", "--at", "0,60,60", "--set", "g=0.3", "--format", "csv", NULL);
-    if (expect_ok(&r, what) && parse_modes(&r, &ms, STD_HEADER)) {
-        size_t neg = 0, zero = 0, zero_t = 0;
-        for (size_t i = 0; i < ms.n; i++) {
-            neg += ms.m[i].freq < 0;
-            zero += ms.m[i].freq == 0;
-            zero_t += ms.m[i].freq == 0 && ms.m[i].family == 't';
+    char legacy[4096];
+    tmp_text(legacy, sizeof legacy, "legacy-gravity.arm", LEGACY_ARM);
+    for (int pose = 0; pose < 2; pose++) {
+        const char *what = pose ? "g=0.3 unlocked at 0,60,60, equilibrium" : "g=0.3 unlocked at 0,60,60, legacy";
+        size_t want = pose ? 8 : 7;
+        if (pose)
+            flexid(&r, "freq", "--at", "0,60,60", "--set", "g=0.3", "--format", "csv", NULL);
+        else
+            flexid(&r, "freq", "--arm", legacy, "--at", "0,60,60", "--set", "g=0.3", "--format", "csv", NULL);
+        if (expect_ok(&r, what) && parse_modes(&r, &ms, STD_HEADER)) {
+            size_t neg = 0, zero = 0, zero_t = 0;
+            for (size_t i = 0; i < ms.n; i++) {
+                neg += ms.m[i].freq < 0;
+                zero += ms.m[i].freq == 0;
+                zero_t += ms.m[i].freq == 0 && ms.m[i].family == 't';
+            }
+            CHECK(&r, ms.n == want, "%s: %zu modes, want %zu", what, ms.n, want);
+            CHECK(&r, neg >= 1, "%s: no negative (unstable) frequency", what);
+            CHECK(&r, zero == 1 && zero_t == 1, "%s: %zu zero modes (%zu t), want one t (joint 1)",
+                  what, zero, zero_t);
+            qsort(ms.m, ms.n, sizeof *ms.m, by_mode);
+            for (size_t i = 0; i < ms.n; i++)
+                if (!CHECK(&r, ms.m[i].mode == (long)i + 1 && (i == 0 || ms.m[i].freq >= ms.m[i - 1].freq),
+                           "%s: modes not numbered 1..n in ascending frequency", what))
+                    break;
+            modes_free(&ms);
         }
-        CHECK(&r, ms.n == 7, "%s: %zu modes, want 7", what, ms.n);
-        CHECK(&r, neg >= 1, "%s: no negative (unstable) frequency", what);
-        CHECK(&r, zero == 1 && zero_t == 1, "%s: %zu zero modes (%zu t), want one t (joint 1)",
-              what, zero, zero_t);
-        qsort(ms.m, ms.n, sizeof *ms.m, by_mode);
-        for (size_t i = 0; i < ms.n; i++)
-            if (!CHECK(&r, ms.m[i].mode == (long)i + 1 && (i == 0 || ms.m[i].freq >= ms.m[i - 1].freq),
-                       "%s: modes not numbered 1..n in ascending frequency", what))
-                break;
-        modes_free(&ms);
+        run_free(&r);
     }
-    run_free(&r);
     end_test();
 }
 
@@ -552,6 +602,48 @@ static int freq_rows(struct run *r, struct modes *ms, const char *what, const ch
     }
     qsort(ms->m, ms->n, sizeof *ms->m, by_mode);
     return 1;
+}
+
+/* 3b. The tangential share of each mode's energy is the CSV's last column: 0..1, the family t
+ * from 0.5 up; 0 or 1 where the families split exactly (the reference arm), strictly between
+ * for an arm whose elbow axis is tilted. */
+static void test_freq_tshare(void **state)
+{
+    (void)state;
+    static const char tilted[] =
+        "joint th1 axis=z inertia=0.01342\nrigid z=1\njoint th2 axis=y offset=-90 inertia=0.03728\n"
+        "flex 2 length=1 kb=1 kt=0.75\nbody elbow mass=0.3846\nrotate axis=x angle=20\n"
+        "joint th3 axis=y inertia=0.01342\nflex 3 length=1 kb=1 kt=1\nbody tip mass=1\n";
+    char path[4096];
+    tmp_text(path, sizeof path, "tilted-elbow.arm", tilted);
+    for (int arm = 0; arm < 2; arm++) {
+        struct run r;
+        const char *what = arm ? "freq on a tilted elbow" : "freq on the reference arm";
+        if (arm)
+            flexid(&r, "freq", "--arm", path, "--at", "0,60,60", "--format", "csv", NULL);
+        else
+            flexid(&r, "freq", "--at", "0,60,60", "--format", "csv", NULL);
+        if (expect_ok(&r, what)) {
+            struct csv c;
+            csv_parse(&c, r.out);
+            long cs = csv_col(&c, "tshare"), cf = csv_col(&c, "family"), cq = csv_col(&c, "freq");
+            CHECK(&r, c.n > 1 && cs >= 0 && (size_t)cs == c.rows[0].n - 1, "%s: tshare is not the last column", what);
+            size_t mixed = 0;
+            for (size_t i = 1; cs >= 0 && i < c.n; i++) {
+                double s, f;
+                int ok = parse_num(csv_get(&c, i, cs), &s) && parse_num(csv_get(&c, i, cq), &f);
+                CHECK(&r, ok && s >= 0 && s <= 1, "%s: row %zu tshare \"%s\"", what, i, csv_get(&c, i, cs));
+                if (!ok) continue;
+                CHECK(&r, csv_get(&c, i, cf)[0] == (s >= 0.5 ? 't' : 'r'), "%s: row %zu family against tshare %g", what, i, s);
+                if (!arm) CHECK(&r, s == 0 || s == 1, "%s: row %zu tshare %g, want 0 or 1", what, i, s);
+                mixed += f != 0 && s > 1e-3 && s < 1 - 1e-3;
+            }
+            if (arm) CHECK(&r, mixed > 0, "%s: no flexible mode shares its energy between the families", what);
+            csv_free(&c);
+        }
+        run_free(&r);
+    }
+    end_test();
 }
 
 /* 3. --unit hz and rad/s scale the normalized frequencies by omega (and 1/2pi). */
@@ -1060,6 +1152,54 @@ static void test_kin(void **state)
     end_test();
 }
 
+/* 6b. kin under gravity: the static deflection of the notes' example, and the sagged poses it
+ * gives (the elbow moves by vz2 along link 2's end frame z, which gravity's sag does not turn);
+ * standing straight up past the critical load it fails with exit status 1. */
+static void test_kin_gravity(void **state)
+{
+    (void)state;
+    struct run r;
+    const char *what = "kin --at 0,56.27,62.20 --set g=0.3";
+    static const struct { const char *name; double v; } defl[] = {
+        {"vz2", -0.2065}, {"phy2", 0.3554}, {"vz3", -0.0658}, {"phy3", 0.0987}};
+    double vz2 = NAN;
+    flexid(&r, "kin", "--at", "0,56.27,62.20", "--set", "g=0.3", NULL);
+    if (expect_ok(&r, what)) {
+        CHECK(&r, strstr(r.out, "static deflection") != NULL, "%s: no static deflection printed", what);
+        for (size_t d = 0; d < sizeof defl / sizeof defl[0]; d++) {
+            char key[16];
+            snprintf(key, sizeof key, "\n  %s ", defl[d].name);
+            const char *p = strstr(r.out, key);
+            double v = NAN;
+            if (p) v = strtod(p + strlen(key), NULL);
+            CHECK(&r, fabs(v - defl[d].v) <= 5e-5, "%s: %s = %g, want %g", what, defl[d].name, v, defl[d].v);
+            if (d == 0) vz2 = v;
+        }
+    }
+    run_free(&r);
+    struct body_pose b0[16], bg[16];
+    size_t n0 = 0, ng = 0;
+    flexid(&r, "kin", "--at", "0,56.27,62.20", "--format", "csv", NULL);
+    if (expect_ok(&r, "kin without gravity")) n0 = parse_kin(&r, "kin without gravity", b0, 16);
+    run_free(&r);
+    flexid(&r, "kin", "--at", "0,56.27,62.20", "--set", "g=0.3", "--format", "csv", NULL);
+    if (expect_ok(&r, what)) ng = parse_kin(&r, what, bg, 16);
+    const struct body_pose *e0 = find_body(b0, n0, "elbow"), *eg = find_body(bg, ng, "elbow");
+    if (CHECK(&r, e0 && eg, "%s: no elbow row", what)) {
+        /* the elbow frame's z axis (columns 9..11) carries the translation vz2 */
+        double want[3] = {e0->v[0] + vz2 * e0->v[9], e0->v[1] + vz2 * e0->v[10], e0->v[2] + vz2 * e0->v[11]};
+        check_vec(&r, what, "sagged elbow position", eg->v, want, 2e-6);
+        check_frame(&r, what, eg);
+    }
+    run_free(&r);
+    flexid(&r, "kin", "--at", "0,0,0", "--set", "g=1", NULL);
+    CHECK(&r, r.status == 1 && strstr(r.err, "buckled"), "kin standing up under g=1: exit %d, stderr \"%s\"", r.status,
+          r.err);
+    run_free(&r);
+    end_test();
+}
+
+
 /* One-link cantilever: joint 1 about z, a flex link along x, a point mass at its end. The tip
  * stiffness of a cantilever with its end rotation free is 3 kb (notes section 2 block,
  * condensed), so a locked joint gives sqrt(3 kby/m) (along y) and sqrt(3 kbz/m) (along z);
@@ -1484,12 +1624,14 @@ int main(void)
         cmocka_unit_test(test_help),
         cmocka_unit_test(test_freq_notes_table),
         cmocka_unit_test(test_freq_tip_inertia_gravity),
+        cmocka_unit_test(test_freq_tshare),
         cmocka_unit_test(test_freq_units),
         cmocka_unit_test(test_freq_table_format),
         cmocka_unit_test(test_freq_default_format_is_table),
         cmocka_unit_test(test_configs_file),
         cmocka_unit_test(test_sweep_crossing),
         cmocka_unit_test(test_kin),
+        cmocka_unit_test(test_kin_gravity),
         cmocka_unit_test(test_arm_cantilever),
         cmocka_unit_test(test_arm_four_joints),
         cmocka_unit_test(test_bad_usage),

@@ -125,6 +125,29 @@ const ident_peak *ident_data_peak(const ident_data *d, int k);   /* NULL out of 
 int ident_data_peak_config(const ident_data *d, int k);
 int ident_data_find_config(const ident_data *d, const char *id);
 
+/* ---------------------------------------------------------------- what a test can show */
+
+enum { IDENT_MAX_EXCLUDE = 16, IDENT_OUTPUT_LEN = 64 };
+
+/* The swept-sine test behind a configuration's peaks: where the torque went in, where the
+ * sensor sat, the band swept and the ranges to ignore. With it a peak pairs only with a mode
+ * the test can show, and the modes it should have shown but no peak matched are listed
+ * (ident_fit_set_visibility). */
+typedef struct {
+    int input;                              /* driven joint, 1-based */
+    char output[IDENT_OUTPUT_LEN];          /* an output name of ident_output_row */
+    ident_unit unit;                        /* of band and exclude */
+    double band[2];                         /* lowest and highest swept frequency; band[1] = 0:
+                                               unbounded */
+    int nexclude;
+    double exclude[IDENT_MAX_EXCLUDE][2];   /* ranges ignored (e.g. a test stand's resonance) */
+} ident_test;
+
+/* Attach (a copy of) test t to configuration `config`; IDENT_EVALUE for an input beyond the
+ * joints, an empty output, a band or range that is not one. */
+ident_status ident_data_set_test(ident_data *d, int config, const ident_test *t);
+const ident_test *ident_data_test(const ident_data *d, int config);   /* NULL: none */
+
 /* ---------------------------------------------------------------- pairing */
 
 /* Pair the peaks of configuration c with distinct flexible, stable model modes of a compatible
@@ -146,6 +169,11 @@ ident_status ident_loss_parse(const char *s, ident_loss *loss);
 double ident_pair(const ident_data *d, int c, const double *meas, const double *weight, int nmodes,
                   const double *freq, const flex_family *family, ident_loss loss, double scale,
                   double unpaired, int *mode_of);
+/* The same with extra[nmodes] (NULL: none): pairing with mode m costs weight^2 extra[m] more,
+ * and not at all when extra[m] is infinite (a mode the peak's test cannot show). */
+double ident_pair_extra(const ident_data *d, int c, const double *meas, const double *weight, int nmodes,
+                        const double *freq, const flex_family *family, const double *extra,
+                        ident_loss loss, double scale, double unpaired, int *mode_of);
 
 /* ---------------------------------------------------------------- residuals */
 
@@ -173,6 +201,7 @@ typedef struct {
     double rms;          /* RMS relative residual over the paired peaks (NAN if none) */
     int paired, unpaired, ignored;
     int evaluations;     /* model evaluations (configurations x points) */
+    int missed;          /* modes that a test shows clearly and no peak took */
 } ident_summary;
 
 /* Residuals of every peak (res[npeaks], may be NULL) with the arm's current parameters, default
@@ -210,9 +239,10 @@ ident_status ident_fit_set_bounds(ident_fit *f, const char *name, double lower, 
 
 /* Search settings (defaults in brackets). The default number of starts is sized to find the
  * global optimum of problems like the committed fits: 8 per free parameter, at least 32, at
- * most 256 (IDENT_STARTS_AUTO); 1 is a single local search from the initial values. No start
- * lies on a bound: an initial value there is moved 1% of the range inside. */
-enum { IDENT_STARTS_AUTO = 0 };
+ * most 256 (IDENT_STARTS_AUTO), doubled while fewer than 3 of them reach the best minimum, up
+ * to IDENT_STARTS_AUTO_MAX; 1 is a single local search from the initial values. No start lies
+ * on a bound: an initial value there is moved 1% of the range inside. */
+enum { IDENT_STARTS_AUTO = 0, IDENT_STARTS_AUTO_MAX = 256 };
 ident_status ident_fit_set_algorithm(ident_fit *f, const char *name);   /* [bobyqa] */
 ident_status ident_fit_set_starts(ident_fit *f, int starts);            /* [IDENT_STARTS_AUTO] */
 ident_status ident_fit_set_seed(ident_fit *f, unsigned long seed);      /* [1] */
@@ -222,6 +252,18 @@ ident_status ident_fit_set_loss(ident_fit *f, ident_loss loss, double scale);   
 /* Cost of an unpaired peak, in squared weighted relative residual [NAN: that of a 100%
  * residual under the loss]. */
 ident_status ident_fit_set_unpaired_cost(ident_fit *f, double cost);
+/* Pairing that knows each test (configurations with an ident_test): a peak never pairs with a
+ * mode its test's input and output do not reach at all (a zero modal residue, level -400 dB
+ * in ident_test_levels), and pairing with a mode the test shows poorly costs more, continuously,
+ * so that the objective has no jumps where a mode crosses a threshold: (d / 20)^2 for a mode d
+ * dB below -visible_db [60] dB, (r / 0.05)^2 for a mode r (in ln f) outside the swept band or
+ * inside an excluded range, in squared relative residual (20 dB below, or 5% outside, cost as
+ * much as leaving the peak unpaired). A flexible mode inside the band and outside the excluded
+ * ranges at -clear_db dB [20] or above that no peak took is missed (ident_fit_missed) and costs
+ * missed_cost [0] times the test's mean squared peak weight, as an unpaired peak of that
+ * weight would. visible_db < 0 turns it off (pairing by family only). IDENT_EVALUE for clear_db
+ * > visible_db or a negative cost. */
+ident_status ident_fit_set_visibility(ident_fit *f, double visible_db, double clear_db, double missed_cost);
 /* Called after each finished start (under a lock, from any worker thread). */
 ident_status ident_fit_set_progress(ident_fit *f, void (*progress)(void *ctx, int done, int total, double best),
                                     void *ctx);
@@ -234,6 +276,8 @@ const char *ident_fit_get_algorithm(const ident_fit *f);
 int ident_fit_get_starts(const ident_fit *f);
 unsigned long ident_fit_get_seed(const ident_fit *f);
 ident_loss ident_fit_get_loss(const ident_fit *f, double *scale);
+double ident_fit_get_visible_db(const ident_fit *f);   /* < 0: visibility off */
+double ident_fit_get_clear_db(const ident_fit *f);
 
 /* Algorithm i's name and a line of help (NULL past the last); whether a name is known. */
 const char *ident_algorithm(int i, const char **help);
@@ -302,6 +346,9 @@ typedef struct {
     double t_quantile;              /* the t-quantile of the 95% intervals */
     int outliers, config_outliers;  /* peaks and configurations flagged */
     double aicc, bic;               /* information criteria of the fit (docs/cli.md, compare) */
+    double chi2_inliers, chi2_inliers_p;   /* with sigma: chi2 over the peaks not flagged as
+                                              outliers and its p-value at dof_inliers (NAN without) */
+    int dof_inliers;                /* dof - outliers */
 } ident_fit_summary;
 
 int ident_fit_nfree(const ident_fit *f);
@@ -367,6 +414,8 @@ typedef enum {
 } ident_verdict;
 
 ident_verdict ident_fit_verdict(const ident_fit *f);
+/* One word per verdict: "good", "misfit", "another-minimum", "not-determined". */
+const char *ident_verdict_name(ident_verdict v);
 
 /* ---------------------------------------------------------------- what to trust */
 
@@ -449,6 +498,32 @@ ident_status ident_design_predict(const flex_arm *arm, int nfree, const int *ind
                                   const unsigned *locks, char family, double noise_rel, double *rel_se,
                                   double *corr, double *log10_det, char *msg);
 
+/* ---------------------------------------------------------------- what a test shows */
+
+/* The level of every mode of the workspace's last evaluation (made with FLEX_WANT_SHAPES) in
+ * test t's response: |(c phi)(phi_in)| / lambda for a displacement output (without the 1 /
+ * lambda for an acceleration), c the output row, phi the mass-normalized shape, in dB
+ * relative to the strongest flexible mode inside the band (the strongest anywhere if none is);
+ * -400 dB for rigid, unstable and unreachable modes. band[m]: 1 for a flexible mode inside
+ * the band and outside the excluded ranges. factor converts model frequencies into t->unit
+ * (ident_unit_factor). level_db and band have flex_nmodes entries. */
+ident_status ident_test_levels(const flex_ws *ws, const ident_test *t, double factor, double *level_db,
+                               unsigned char *band, char *msg);
+
+/* A mode a test should have shown (level at least -clear_db) that no peak matched. */
+typedef struct {
+    int config;          /* configuration (the test) */
+    int mode;            /* 1-based model mode */
+    int label;           /* engineers' number within its family (T<label>, R<label>) */
+    flex_family family;
+    double freq;         /* in the test's unit */
+    double level_db;     /* relative to the test's strongest mode */
+} ident_missed;
+
+/* The missed modes at the optimum (after a run or ident_fit_evaluate), by configuration then
+ * frequency: their number, and the first max into out (may be NULL). */
+int ident_fit_missed(const ident_fit *f, ident_missed *out, int max);
+
 /* ---------------------------------------------------------------- measured sweeps and peaks */
 
 /* A measured swept-sine response. */
@@ -458,6 +533,7 @@ typedef struct {
     double *mag;         /* linear magnitude >= 0 */
     double *phase;       /* degrees, or NULL */
     ident_unit unit;
+    int from_complex;    /* 1: mag and phase were computed from measured Re and Im parts */
 } ident_sweep;
 
 /* n points (freq, mag, and phase when with_phase), zeroed; NULL on allocation failure. */
