@@ -29,6 +29,8 @@ static void run_fold(ident_fit *f, int c, int single_thread)
     ident_residual res[IDENT_MAX_PEAKS_PER_CONFIG];
     ident_summary sum;
     if (ff) ident_fit_set_progress(ff, NULL, NULL);
+    /* fresh starts, as many as the full fit settled on (its default grows while few agree) */
+    if (ff && f->o.starts == IDENT_STARTS_AUTO && f->nstarts > 0) ident_fit_set_starts(ff, f->nstarts);
     if (ff && single_thread) ident_fit_set_threads(ff, 1);   /* the folds are the parallel part */
     fold->failed = !ff || ident_fit_run(ff) != IDENT_OK || ident_fit_residuals_now(ff, only, res, &sum) != IDENT_OK;
     if (!fold->failed) {
