@@ -8,7 +8,8 @@ eigenproblem, families from each mode's tangential share of kinetic energy, the 
     peer_numpy.py CONFIGS.csv [--arm arms/reference.arm] [--check FLEXID_OUTPUT.csv]
 
 --check compares its frequencies with flexid's (relative 1e-9 for flexible modes, rigid modes
-exactly 0) and its families, and exits 1 when they differ. Independent of flexid's code: numpy's
+exactly 0; flexid prints 10 digits, which alone can differ by 5e-10), its families and its
+tangential shares, and exits 1 when the frequencies or the mode counts differ. Independent of flexid's code: numpy's
 eigh and solve where flexid runs a pivoted Cholesky and Jacobi rotations; the finite
 eigenvalues of the singular pencil (K, M) do not depend on the basis the massless directions are
 condensed in.
@@ -152,6 +153,8 @@ def model(theta_deg, p):
             ET += ibar * (np.einsum("bki,bkj->bij", jw, jw) - wn[:, :, None] * wn[:, None, :])
     share = np.einsum("bim,bij,bjm->bm", phi, ET, phi)
     total = np.einsum("bim,bij,bjm->bm", phi, M, phi)   # 1 for a mass-normalized mode
+    tshare = share / np.where(total > 0, total, 1)
+    tshare = np.where(tshare < 1e-12, 0.0, np.where(tshare > 1 - 1e-12, 1.0, tshare))   # a pure family is exact
     fam = np.where(share >= 0.5 * total, "t", "r")
     # rigid modes form one degenerate cluster whose basis eigh chooses freely: its tangential
     # energy's trace counts the tangential ones, listed first as the model's blocks list them
@@ -159,13 +162,15 @@ def model(theta_deg, p):
     nt_rigid = np.rint(np.where(rigid, share / np.where(total > 0, total, 1), 0).sum(axis=1)).astype(int)
     rank = np.cumsum(rigid, axis=1)
     fam = np.where(rigid, np.where(rank <= nt_rigid[:, None], "t", "r"), fam)
+    tshare = np.where(rigid, (fam == "t").astype(float), tshare)
 
     # drop the Z slots: each row's modes first, NaN after
     order = np.argsort(~keep, axis=1, kind="stable")
     freq = np.take_along_axis(freq, order, axis=1)
     fam = np.take_along_axis(fam, order, axis=1)
+    tshare = np.take_along_axis(tshare, order, axis=1)
     nmodes = keep.sum(axis=1)
-    return freq, fam, nmodes
+    return freq, fam, tshare, nmodes
 
 
 def main(argv):
@@ -190,11 +195,11 @@ def main(argv):
     ids = [r[cols[0]] for r in rows[1:]]
     text_deg = [[r[c] for c in cols[1:]] for r in rows[1:]]
     deg = np.array(text_deg, dtype=float)
-    freq, fam, nmodes = model(deg, p)
+    freq, fam, tshare, nmodes = model(deg, p)
 
     if check:
-        return compare(check, ids, freq, fam, nmodes)
-    out = ["config,theta1_deg,theta2_deg,theta3_deg,mode,family,freq,mode_label"]
+        return compare(check, ids, freq, fam, tshare, nmodes)
+    out = ["config,theta1_deg,theta2_deg,theta3_deg,mode,family,freq,mode_label,tshare"]
     for i, cid in enumerate(ids):
         prefix = "%s,%.10g,%.10g,%.10g" % (cid, deg[i, 0], deg[i, 1], deg[i, 2])
         count = {"t": 0, "r": 0}
@@ -204,25 +209,25 @@ def main(argv):
             if f != 0:
                 count[c] += 1
                 label = "%s%d" % (c.upper(), count[c])
-            out.append("%s,%d,%s,%.10g,%s" % (prefix, m + 1, c, f, label))
+            out.append("%s,%d,%s,%.10g,%s,%.6g" % (prefix, m + 1, c, f, label, tshare[i, m]))
     sys.stdout.write("\n".join(out) + "\n")
     return 0
 
 
-def compare(path, ids, freq, fam, nmodes):
-    """flexid's CSV against the peer's numbers: frequencies and families."""
+def compare(path, ids, freq, fam, tshare, nmodes):
+    """flexid's CSV against the peer's numbers: frequencies, families, energy shares."""
     theirs = {}
     with open(path, newline="") as f:
         reader = csv.DictReader(f)
         for r in reader:
-            theirs.setdefault(r["config"], []).append((float(r["freq"]), r["family"]))
-    worst, bad_count, fam_diff, modes = 0.0, 0, 0, 0
+            theirs.setdefault(r["config"], []).append((float(r["freq"]), r["family"], float(r.get("tshare") or "nan")))
+    worst, bad_count, fam_diff, modes, share_worst = 0.0, 0, 0, 0, 0.0
     for i, cid in enumerate(ids):
         t = theirs.get(cid, [])
         if len(t) != nmodes[i]:
             bad_count += 1
             continue
-        for m, (f, c) in enumerate(t):
+        for m, (f, c, ts) in enumerate(t):
             mine = freq[i, m]
             modes += 1
             if f == 0 or mine == 0:
@@ -231,9 +236,11 @@ def compare(path, ids, freq, fam, nmodes):
                 rel = abs(mine - f) / abs(f)
             worst = max(worst, rel)
             fam_diff += c != fam[i, m]
+            if ts == ts:   # flexid prints the share (%.6g)
+                share_worst = max(share_worst, abs(ts - tshare[i, m]))
     print("peer against flexid: %d configurations, %d modes; %d configurations with another mode count; "
-          "largest relative frequency difference %.3g (want <= 1e-9); %d families differ"
-          % (len(ids), modes, bad_count, worst, fam_diff))
+          "largest relative frequency difference %.3g (want <= 1e-9); %d families differ; largest "
+          "tangential-share difference %.2g" % (len(ids), modes, bad_count, worst, fam_diff, share_worst))
     return 0 if bad_count == 0 and worst <= 1e-9 else 1
 
 
