@@ -54,6 +54,12 @@ CMOCKA_CFLAGS  = $(shell $(PKG_CONFIG) --cflags cmocka)
 CMOCKA_LIBS    = $(shell $(PKG_CONFIG) --libs cmocka)
 CSV_LIBS       = -lcsv
 LIB_DEPS       = $(LAPACK_LIBS) $(NLOPT_LIBS) $(GSL_LIBS) $(CSV_LIBS) -lpthread -lm
+# The program links GSL and libcsv from their archives (only the few routines it calls come
+# in): loading libgsl.so costs the start-up of a short command about half of /bin/true's whole
+# run in relocations (docs/man/flexid.1, PERFORMANCE). NLopt ships no archive: it stays shared.
+GSL_LIBDIR     = $(shell $(PKG_CONFIG) --variable=libdir gsl)
+PROG_DEPS      = $(LAPACK_LIBS) $(NLOPT_LIBS) $(GSL_LIBDIR)/libgsl.a $(GSL_LIBDIR)/libgslcblas.a \
+                 $(GSL_LIBDIR)/libcsv.a -lpthread -lm
 
 MODEL_INC   := -Imodel/include
 IDENT_INC   := $(MODEL_INC) -Iident/include
@@ -82,7 +88,7 @@ SONAME      := libflexid.so.$(SOVERSION)
 FUZZ_TARGETS := arm peaks sweep spec cli
 UNIT_TESTS  := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce \
                $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads $(BUILD)/test_gravity \
-               $(BUILD)/test_sweep $(BUILD)/test_peaks
+               $(BUILD)/test_sweep $(BUILD)/test_peaks $(BUILD)/test_format
 CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli $(BUILD)/test_output_cli \
                $(BUILD)/test_sweep_cli
 # statistical checks and campaigns that run many fits: too slow under valgrind, so not in memcheck
@@ -90,7 +96,7 @@ TRUST_TESTS := $(BUILD)/test_trust $(BUILD)/test_campaign
 CLI_UNIT_TESTS := $(BUILD)/test_report
 TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(TRUST_TESTS) $(CLI_UNIT_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
 
-.PHONY: all test bench deps deps-ci clean sanitize memcheck limits fuzz fuzzers help install uninstall \
+.PHONY: all test bench check-format deps deps-ci clean sanitize memcheck limits fuzz fuzzers help install uninstall \
         layers check-plplot peak-study
 .SECONDARY:
 all: $(BUILD)/flexid $(BUILD)/$(SONAME)
@@ -99,6 +105,7 @@ help:
 	@echo "make             build $(BUILD)/flexid and the shared library $(BUILD)/libflexid.so"
 	@echo "make test        run every test; ends with 'N passed, N failed'"
 	@echo "make bench       model evaluation, fit and command-line figures against their goals"
+	@echo "make check-format the number formatter against snprintf on 10^8 values (minutes)"
 	@echo "make deps        install the Debian packages the build and tests need (as root)"
 	@echo "make deps-ci     the same and the checking tools of CI (clang, valgrind, chromium)"
 	@echo "make install     PREFIX=$(PREFIX) DESTDIR=...: program, libraries, headers, pkg-config, man pages"
@@ -131,7 +138,7 @@ $(BUILD)/tests/%.o: tests/%.c
 	$(CC) $(CLI_INC) -Imodel -Iident -Iformats -Itests $(LAPACKE_CFLAGS) $(CMOCKA_CFLAGS) $(NLOPT_CFLAGS) $(DEPFLAGS) $(WARN) $(CFLAGS) -c $< -o $@
 $(BUILD)/bench/%.o: bench/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(CLI_INC) $(DEPFLAGS) $(WARN) $(CFLAGS) -c $< -o $@
+	$(CC) $(CLI_INC) -Imodel -Itests $(LAPACKE_CFLAGS) $(DEPFLAGS) $(WARN) $(CFLAGS) -c $< -o $@
 
 # The reference arm is compiled in from its description file, so the two cannot drift apart.
 $(BUILD)/model/reference_arm.c: arms/reference.arm
@@ -162,13 +169,13 @@ $(BUILD)/$(SONAME): $(LIB_OBJ) $(BUILD)/libflexid.map
 	ln -sf $(SONAME) $(BUILD)/libflexid.so
 
 $(BUILD)/flexid: $(BUILD)/cli/main.o $(CLI_OBJ) $(BUILD)/libflexid.a
-	$(CC) $(CFLAGS) -o $@ $^ $(LIB_DEPS) -ldl
+	$(CC) $(CFLAGS) -o $@ $^ $(PROG_DEPS) -ldl
 
 # ---------------------------------------------------------------- tests
 # unit tests per module; they link the static library (and look into the module's folder)
 UNIT_LINK = $(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) $(LIB_DEPS)
 $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce $(BUILD)/test_ident \
-$(BUILD)/test_threads $(BUILD)/test_gravity $(BUILD)/test_sweep $(BUILD)/test_peaks: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
+$(BUILD)/test_threads $(BUILD)/test_gravity $(BUILD)/test_sweep $(BUILD)/test_peaks $(BUILD)/test_format: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
 $(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
@@ -207,10 +214,18 @@ $(BUILD)/bench_model: $(BUILD)/bench/bench_model.o $(BUILD)/libflexid.a
 $(BUILD)/bench_fit: $(BUILD)/bench/bench_fit.o $(BUILD)/libflexid.a
 	$(CC) $(CFLAGS) -o $@ $^ $(LIB_DEPS)
 
-bench: $(BUILD)/flexid $(BUILD)/bench_model $(BUILD)/bench_fit
+$(BUILD)/bench_pair: $(BUILD)/bench/bench_pair.o
+	$(CC) $(CFLAGS) -o $@ $^
+
+# Figures beside their goals (README, "Performance"); whole-process ones from paired runs.
+bench: $(BUILD)/flexid $(BUILD)/bench_model $(BUILD)/bench_fit $(BUILD)/bench_pair
 	$(BUILD)/bench_model
-	sh bench/bench_cli.sh $(BUILD)/flexid
+	sh bench/bench_cli.sh $(BUILD)/flexid $(BUILD)/bench_pair
 	$(BUILD)/bench_fit $(BUILD)/flexid
+
+# The number formatter against snprintf on 10^8 values of each kind (minutes; `make test` runs 10^6).
+check-format: $(BUILD)/test_format
+	$(BUILD)/test_format 100000000
 
 sanitize:
 	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp UBSAN_OPTIONS=print_stacktrace=1 \

@@ -17,7 +17,7 @@ static const char design_usage[] =
     "                     [--at TH1,TH2,TH3] [--lock J,...] [--family t|r] [--noise-rel R]\n"
     "                     [--against CONFIGS.csv] [--out CONFIGS.csv] [--arm FILE]\n"
     "                     [--set NAME=VALUE]... [--params-in FILE] [--format table|csv]\n"
-    "                     [--report FILE.html]\n"
+    "                     [--report FILE.html] [--threads N]\n"
     "\n"
     "Chooses K configurations among candidates (a configurations CSV with an optional lock\n"
     "column, or a grid of joint angles in degrees, the other joints at --at, default 0) that\n"
@@ -30,7 +30,8 @@ static const char design_usage[] =
     "--format csv prints that CSV on stdout instead of the table. --report FILE.html writes a\n"
     "self-contained HTML report: the chosen configurations on the workspace map of `flexid map`\n"
     "(lowest flexible mode of --family, the design's locks, the other joints at --at) with\n"
-    "those of --against, and what each design predicts.\n";
+    "those of --against, and what each design predicts. --threads N spreads the candidates\n"
+    "over N threads (default: one per core; the choice does not depend on N).\n";
 
 static const char sensitivity_usage[] =
     "usage: flexid sensitivity (--at TH1,TH2,TH3 | --configs FILE) --free NAME[,NAME...]\n"
@@ -135,7 +136,7 @@ static int read_configs(config_list *c, const char *path, unsigned locks)
 {
     char err[FIO_ERRLEN];
     fio_configs *in;
-    if (fio_configs_open(path, c->nj, &in, err)) return cli_error("%s", err);
+    if (fio_configs_open_stream(path, c->nj, &in, err)) return cli_error("%s", err);
     const char *id;
     double deg[FLEX_MAX_JOINTS];
     unsigned l;
@@ -234,7 +235,7 @@ int cmd_design(int argc, char **argv)
         { "against", required_argument, NULL, OPT_AGAINST }, { "out", required_argument, NULL, OPT_OUT },
         { "report", required_argument, NULL, OPT_REPORT }, { NULL, 0, NULL, 0 }
     };
-    static const cli_command cmd = { "design", design_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK | CO_FORMAT, options,
+    static const cli_command cmd = { "design", design_usage, CO_ARM | CO_SET | CO_AT | CO_LOCK | CO_FORMAT | CO_THREADS, options,
                                      design_option, 0, 0 };
     cli_model_opts o;
     design_args a = { .noise = 0.01 };
@@ -269,7 +270,8 @@ int cmd_design(int argc, char **argv)
     chosen = malloc((size_t)a.count * sizeof *chosen);
     if (!chosen) { cli_error("out of memory"); goto done; }
     rc = EXIT_COMPUTE;
-    if (ident_design(arm, nf, index, cand.n, cand.deg, cand.locks, a.family, a.noise, (int)a.count, chosen, err)) {
+    if (ident_design_threads(arm, nf, index, cand.n, cand.deg, cand.locks, a.family, a.noise, (int)a.count, o.threads,
+                             chosen, err)) {
         cli_fail(EXIT_COMPUTE, "design: %s", err);
         goto done;
     }
@@ -370,21 +372,47 @@ static int sens_config(flex_ws *ws, const flex_arm *arm, const cli_model_opts *o
     int nm = flex_nmodes(ws);
     const double *f = flex_freqs(ws);
     const flex_family *fam = flex_families(ws);
+    fio_text t = { 0 };   /* the rows through the program's one number formatter */
     for (int m = 0; m < nm; m++) {
+        char famtext[2] = { (char)fam[m], '\0' };
         if (o->csv) {
-            fio_csv_field(stdout, id);
-            for (int j = 0; j < nj; j++) printf(",%.10g", deg[j]);
-            printf(",%d,%c,%.10g", m + 1, (char)fam[m], f[m] * unit);
-            for (int j = 0; j < nf; j++) printf(",%.8g", g[m + nm * j]);
+            fio_text_csv_field(&t, id);
+            for (int j = 0; j < nj; j++) {
+                fio_text_char(&t, ',');
+                fio_text_g(&t, deg[j], 10);
+            }
+            fio_text_char(&t, ',');
+            fio_text_long(&t, m + 1, 0);
+            fio_text_char(&t, ',');
+            fio_text_puts(&t, famtext);
+            fio_text_char(&t, ',');
+            fio_text_g(&t, f[m] * unit, 10);
+            for (int j = 0; j < nf; j++) {
+                fio_text_char(&t, ',');
+                fio_text_g(&t, g[m + nm * j], 8);
+            }
         } else {
-            printf("%-10s", id);
-            for (int j = 0; j < nj; j++) printf(" %9.3f", deg[j]);
-            printf(" %5d %3c %12.6f", m + 1, (char)fam[m], f[m] * unit);
-            for (int j = 0; j < nf; j++) printf(" %11.5f", g[m + nm * j]);
+            fio_text_pad(&t, id, -10);
+            for (int j = 0; j < nj; j++) {
+                fio_text_char(&t, ' ');
+                fio_text_f(&t, deg[j], 9, 3);
+            }
+            fio_text_char(&t, ' ');
+            fio_text_long(&t, m + 1, 5);
+            fio_text_char(&t, ' ');
+            fio_text_pad(&t, famtext, 3);
+            fio_text_char(&t, ' ');
+            fio_text_f(&t, f[m] * unit, 12, 6);
+            for (int j = 0; j < nf; j++) {
+                fio_text_char(&t, ' ');
+                fio_text_f(&t, g[m + nm * j], 11, 5);
+            }
         }
-        putchar('\n');
+        fio_text_char(&t, '\n');
     }
-    return 0;
+    int bad = fio_text_write(&t, stdout);
+    fio_text_free(&t);
+    return bad ? cli_error("writing the output failed") : 0;
 }
 
 int cmd_sensitivity(int argc, char **argv)

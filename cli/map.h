@@ -11,6 +11,7 @@ typedef struct {
     long track;          /* > 0: the mode with this track id instead (followed by shape) */
     char family;         /* 't', 'r' or 0 (both) */
     unsigned locks;      /* joints locked everywhere */
+    int threads;         /* worker threads (0: one per core); the map does not depend on them */
 } map_what;
 
 /* z[i + n2 * j] = the frequency (times unit; NAN where there is none) at theta2 = x[i], theta3 =

@@ -44,6 +44,21 @@ enum {
     IDENT_IDLEN = 64                   /* configuration ids, including the NUL */
 };
 
+/* ---------------------------------------------------------------- threads */
+
+/* Worker threads as the library's threaded steps use them (and the flexid commands): work cut
+ * into blocks, each block's results in slots of its own, the blocks taken in turn by whichever
+ * thread is free; so nothing depends on the number of threads or on which ran what. */
+enum { IDENT_MAX_THREADS = 64 };
+/* The processors this process may run on (at least 1, at most IDENT_MAX_THREADS). */
+int ident_default_threads(void);
+/* Items [0, n) cut into `parts` contiguous blocks: block b is [*lo, *hi). */
+void ident_share(int n, int parts, int b, int *lo, int *hi);
+/* job(ctx, block, worker) for every block 0 .. nblocks-1, on this thread and up to threads-1
+ * others (worker 0 .. threads-1: an index for the caller's per-thread resources), then wait.
+ * A thread that cannot be started leaves its blocks to the others. */
+void ident_run_blocks(int threads, int nblocks, void (*job)(void *ctx, int block, int worker), void *ctx);
+
 /* ---------------------------------------------------------------- units */
 
 /* Frequency units: the model's own (multiples of the arm's omega), Hz, rad/s. */
@@ -471,6 +486,11 @@ ident_status ident_log_sensitivities(flex_ws *ws, int nparam, const int *index, 
 ident_status ident_design(const flex_arm *arm, int nfree, const int *index, int ncand, const double *deg,
                           const unsigned *locks, char family, double noise_rel, int count, int *chosen,
                           char *msg);
+/* The same on `threads` worker threads (0: one per core; ident_design uses one); the choice
+ * does not depend on them. */
+ident_status ident_design_threads(const flex_arm *arm, int nfree, const int *index, int ncand, const double *deg,
+                                  const unsigned *locks, char family, double noise_rel, int count, int threads,
+                                  int *chosen, char *msg);
 /* The predicted relative standard errors (rel_se[nfree], NAN where not determined),
  * correlations (corr[nfree * nfree]) and log10 of the information's determinant of a design
  * of n configurations. */
