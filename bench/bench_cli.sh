@@ -36,3 +36,10 @@ for t in 1 2; do
     awk -v a="$1" -v ac="$2" -v t=$t 'BEGIN {
         printf "map, 1000 x 1000 cells, CSV, --threads %d: median %.2f s wall (%.2f s CPU)%s\n", t, a, ac, t == 2 ? "   goal <= 1.5 s on 2 cores" : "" }'
 done
+set -- $("$pair" 5 -- "$bin" design --free k,kt,m,jtip --params-in fits/table3.params.csv --count 4 \
+    --grid th2=-180:180:50,th3=-180:180:50 --lock 2,3 --family t -- /bin/true)
+awk -v a="$1" -v ac="$2" 'BEGIN {
+    printf "design, 4 of a 50 x 50 grid (k kt m jtip, joints 2 and 3 braked): median %.0f ms wall (%.0f ms CPU)   goal <= 2 s\n", a * 1e3, ac * 1e3 }'
+set -- $("$pair" 3 -- "$bin" fit --campaign datasets/campaign-demo/manifest.csv --free k,kt,m,jtip,omega --quiet -- /bin/true)
+awk -v a="$1" -v ac="$2" 'BEGIN {
+    printf "default fit of the demo campaign (16 sweeps read, peaks estimated, 5 parameters): median %.2f s wall (%.2f s CPU)\n", a, ac }'

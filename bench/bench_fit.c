@@ -59,7 +59,7 @@ int main(int argc, char **argv)
     char *multi[] = { (char *)bin, "fit", "fits/table3.fit", "--quiet", NULL };
     struct { char **args; const char *what, *goal; } cases[] = {
         { single, "  whole process (flexid fit datasets/synthetic.csv --bound jtip=0:0.1 --starts 1)", "goal <= 3 ms" },
-        { multi, "default multi-start fit of fits/table3.fit, whole process", "goal <= 60 ms" },
+        { multi, "default multi-start fit of fits/table3.fit, whole process", "goal <= 60 ms (issue 10), <= 150 ms (issue 8)" },
     };
     for (int k = 0; k < 2; k++) {
         for (int run = 0; run < RUNS; run++) {
