@@ -176,7 +176,10 @@ int csvr_next(csvr *r)
         if (csv_parse(&r->parser, s, len, on_field, on_row, r) != len)
             return fail(r, "malformed quoting (%s)", csv_strerror(csv_error(&r->parser)));
         if (r->too_many) return fail(r, "more than %d fields", CSVR_MAX_FIELDS);
-        if (r->too_long) return fail(r, "field longer than %d bytes", CSVR_MAX_FIELD);
+        /* a field still open (a quoted one across lines) is measured while it grows, so that
+         * memory and time stay within the field limit: entry_pos is its length so far (a
+         * member csv.h documents) */
+        if (r->too_long || r->parser.entry_pos > CSVR_MAX_FIELD) return fail(r, "field longer than %d bytes", CSVR_MAX_FIELD);
         if (!r->ready && r->row_start && r->lineno - r->row_start > 1000)
             return fail(r, "quoted field spans more than 1000 lines (unterminated quote?)");
     }
