@@ -256,8 +256,7 @@ int cli_parse_angles(const char *s, int njoints, double *deg, char *err, size_t 
         }
         memcpy(tok, p, n);
         tok[n] = '\0';
-        /* beyond 1e9 degrees the angle's sine has no digits left: refuse it as input */
-        if (fio_parse_double(tok, &deg[k]) || fabs(deg[k]) > 1e9) {
+        if (fio_parse_angle(tok, &deg[k])) {
             snprintf(err, errlen, "\"%s\": angle %d \"%s\" is not a finite number of degrees (at most 1e9)", s, k + 1, tok);
             return -1;
         }
@@ -303,4 +302,24 @@ double cli_unit_factor(const cli_model_opts *o, const flex_arm *arm)
 const char *cli_unit_label(const cli_model_opts *o)
 {
     return o->unit == IDENT_UNIT_NORM ? "normalized, x omega" : ident_unit_name(o->unit);
+}
+
+int cli_response_band(const char *cmd, const cli_model_opts *o, const flex_ws *ws, double from, double to,
+                      double *w0, double *w1)
+{
+    /* the limits of flex_frf; slack above the rounding of a %g-printed limit (5e-6) */
+    static const double lo = 1e-100, hi = 1e100, slack = 1e-5;
+    double unit = cli_unit_factor(o, flex_ws_arm(ws)), d0, d1;
+    ident_default_band(ws, &d0, &d1);
+    *w0 = from > 0 ? from / unit : d0;
+    *w1 = to > 0 ? to / unit : d1;
+    /* a limit given in another unit comes back a rounding away from itself */
+    if (*w0 < lo && *w0 >= lo * (1 - slack)) *w0 = lo;
+    if (*w1 > hi && *w1 <= hi * (1 + slack)) *w1 = hi;
+    if (!(*w0 < *w1)) return cli_error("%s: --from must be below --to (default band %g to %g %s)", cmd, d0 * unit, d1 * unit,
+                                       ident_unit_name(o->unit));
+    if (!(*w0 >= lo && *w1 <= hi))
+        return cli_error("%s: --from and --to must lie from %g to %g %s (1e-100 to 1e100 model units)", cmd, lo * unit,
+                         hi * unit, ident_unit_name(o->unit));
+    return 0;
 }

@@ -75,6 +75,12 @@ int cli_parse_long(const char *opt, const char *s, long lo, long hi, long *v);
 /* Multiplier from model frequency units to --unit, and the unit's label ("Hz"). */
 double cli_unit_factor(const cli_model_opts *o, const flex_arm *arm);
 const char *cli_unit_label(const cli_model_opts *o);
+/* The band of a frequency response in model units: --from/--to (from, to in --unit; 0 = not
+ * given) or the default band around the modes of ws's last evaluation, within the model's
+ * 1e-100 to 1e100 (flex_frf; a value within 1e-5 of a limit is taken as the limit). 0 ok, else
+ * EXIT_USAGE after a message naming cmd. */
+int cli_response_band(const char *cmd, const cli_model_opts *o, const flex_ws *ws, double from, double to,
+                      double *w0, double *w1);
 /* Degrees to radians. */
 static inline double cli_rad(double deg) { return deg * FLEX_DEG; }
 

@@ -113,11 +113,7 @@ int cmd_bode(int argc, char **argv)
     for (int j = 0; j < nj; j++) th[j] = cli_rad(deg[j]);
     if (flex_ws_set_locks(ws, locks) != FLEX_OK) { cli_error("%s", flex_ws_errmsg(ws)); goto done; }
     if (flex_eval(ws, th, FLEX_WANT_SHAPES) != FLEX_OK) { rc = cli_fail(EXIT_COMPUTE, "%s", flex_ws_errmsg(ws)); goto done; }
-    double d0, d1;
-    ident_default_band(ws, &d0, &d1);
-    w0 = w0 > 0 ? w0 / unit : d0;
-    w1 = w1 > 0 ? w1 / unit : d1;
-    if (!(w0 < w1)) { cli_error("bode: --from must be below --to (default band %g to %g)", d0 * unit, d1 * unit); goto done; }
+    if (cli_response_band("bode", &o, ws, w0, w1, &w0, &w1)) goto done;
     int n = (int)points;
     w = malloc((size_t)n * sizeof *w);
     mag = malloc((size_t)n * (size_t)nout * sizeof *mag);

@@ -155,9 +155,8 @@ static int grid_configs(config_list *c, const char *spec, const double *base, un
         *c1 = *c2 = '\0';
         char *ne;
         n[nr] = strtol(c2 + 1, &ne, 10);
-        if (fio_parse_double(eq + 1, &lo[nr]) || fio_parse_double(c1 + 1, &hi[nr]) || *ne || n[nr] < 1 || n[nr] > 2000
-            || fabs(lo[nr]) > 1e9 || fabs(hi[nr]) > 1e9)
-            return cli_error("--grid %s: FROM and TO in degrees, N from 1 to 2000", spec);
+        if (fio_parse_angle(eq + 1, &lo[nr]) || fio_parse_angle(c1 + 1, &hi[nr]) || *ne || n[nr] < 1 || n[nr] > 2000)
+            return cli_error("--grid %s: FROM and TO in degrees (at most 1e9), N from 1 to 2000", spec);
         joint[nr++] = (int)j - 1;
     }
     long total = 1;

@@ -32,9 +32,10 @@ static int parse_range(const char *opt, const char *s, double *a, double *b, lon
     if (!c1 || !c2) return cli_error("%s %s: expected FROM:TO:N", opt, s);
     *c1 = *c2 = '\0';
     *n = strtol(c2 + 1, &end, 10);
-    if (fio_parse_double(buf, a) || fio_parse_double(c1 + 1, b) || *end || c2[1] == '\0' || *n < 2 || *n > 2000
-        || fabs(*a) > 1e9 || fabs(*b) > 1e9)
+    if (fio_parse_angle(buf, a) || fio_parse_angle(c1 + 1, b) || *end || c2[1] == '\0' || *n < 2 || *n > 2000)
         return cli_error("%s %s: FROM and TO in degrees (at most 1e9), N from 2 to 2000", opt, s);
+    /* N points at one angle are no map (and no picture: its axis would have no extent) */
+    if (*a == *b) return cli_error("%s %s: FROM and TO are the same angle; give a range", opt, s);
     return 0;
 }
 

@@ -85,10 +85,7 @@ static int write_sweep(FILE *fp, const flex_arm *arm, flex_ws *ws, const cli_mod
     if (flex_ws_set_locks(ws, locks) != FLEX_OK) return cli_error("%s", flex_ws_errmsg(ws));
     if (flex_eval(ws, th, FLEX_WANT_SHAPES) != FLEX_OK) return cli_fail(EXIT_COMPUTE, "%s", flex_ws_errmsg(ws));
     double w0, w1, unit = cli_unit_factor(o, arm);
-    ident_default_band(ws, &w0, &w1);
-    if (sa->from > 0) w0 = sa->from / unit;
-    if (sa->to > 0) w1 = sa->to / unit;
-    if (!(w0 < w1)) return cli_error("simulate --sweep: --from must be below --to");
+    if (cli_response_band("simulate --sweep", o, ws, sa->from, sa->to, &w0, &w1)) return EXIT_USAGE;
     int n = (int)sa->points;
     double *w = malloc(3 * (size_t)n * sizeof *w);
     if (!w) return cli_error("out of memory");

@@ -215,7 +215,11 @@ int plot_map(const char *path, const char *title, const char *xlabel, const char
     double zmin = INFINITY, zmax = -INFINITY;
     for (int i = 0; i < nx * ny; i++)
         if (isfinite(z[i])) { zmin = fmin(zmin, z[i]); zmax = fmax(zmax, z[i]); }
-    if (nx < 2 || ny < 2 || !isfinite(zmin)) { snprintf(err, errlen, "%s: nothing to map", path); return -1; }
+    /* an axis without extent would be PLplot's warning on stderr, not a picture */
+    if (nx < 2 || ny < 2 || !isfinite(zmin) || !(x[0] != x[nx - 1]) || !(y[0] != y[ny - 1])) {
+        snprintf(err, errlen, "%s: nothing to map", path);
+        return -1;
+    }
     if (zmax - zmin < 1e-12 * fmax(1, fabs(zmax))) { zmin -= 0.5; zmax += 0.5; }
     /* the grid as PLplot takes it: a row pointer per x */
     PLFLT *cells = malloc((size_t)nx * (size_t)ny * sizeof *cells), **grid = malloc((size_t)nx * sizeof *grid);

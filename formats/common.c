@@ -45,6 +45,11 @@ fio_status fio_parse_double(const char *s, double *v)
     return end != s && *end == '\0' && errno != ERANGE && isfinite(*v) ? FIO_OK : FIO_ESYNTAX;
 }
 
+fio_status fio_parse_angle(const char *s, double *deg)
+{
+    return fio_parse_double(s, deg) == FIO_OK && fabs(*deg) <= FIO_ANGLE_MAX ? FIO_OK : FIO_ESYNTAX;
+}
+
 fio_status fio_parse_locks(const char *s, int njoints, unsigned *mask, char *msg, size_t msglen)
 {
     *mask = 0;

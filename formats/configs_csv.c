@@ -103,9 +103,9 @@ int fio_configs_next(fio_configs *c, const char **id, double *deg, unsigned *loc
     *id = csvr_field(in, c->cid);
     if (!**id) { return fio_at(msg, FIO_ESYNTAX, p, line, "empty config id"); }
     for (int j = 0; j < c->njoints; j++)
-        if (fio_parse_double(csvr_field(in, c->col[j]), &deg[j]))
-            return fio_at(msg, FIO_ESYNTAX, p, line, "theta%d_deg \"%.40s\" is not a finite number", j + 1,
-                          csvr_field(in, c->col[j]));
+        if (fio_parse_angle(csvr_field(in, c->col[j]), &deg[j]))
+            return fio_at(msg, FIO_ESYNTAX, p, line, "theta%d_deg \"%.40s\" is not a finite number of degrees (at most 1e9)",
+                          j + 1, csvr_field(in, c->col[j]));
     *locks = 0;
     if (c->clock >= 0 && fio_parse_locks(csvr_field(in, c->clock), c->njoints, locks, err, sizeof err))
         return fio_at(msg, FIO_ESYNTAX, p, line, "lock %s", err);

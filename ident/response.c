@@ -94,6 +94,7 @@ ident_status ident_response(const flex_ws *ws, int joint, const char *name, doub
 void ident_log_grid(double w0, double w1, int n, double *w)
 {
     for (int k = 0; k < n; k++) w[k] = exp(log(w0) + (log(w1) - log(w0)) * k / (n - 1));
+    w[0] = w0;   /* the ends exactly as given: exp(log(x)) may land beside x, outside a limit */
     w[n - 1] = w1;
 }
 

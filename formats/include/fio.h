@@ -33,6 +33,11 @@ enum { FIO_ERRLEN = 8192 };
 
 /* A whole string that is a finite number (spaces around allowed). */
 fio_status fio_parse_double(const char *s, double *v);
+/* Angles beyond 1e9 degrees in magnitude are refused everywhere (files and options): there
+ * an angle's sine has no digits left. */
+#define FIO_ANGLE_MAX 1e9
+/* A whole string that is an angle in degrees within FIO_ANGLE_MAX. */
+fio_status fio_parse_angle(const char *s, double *deg);
 /* A lock list ("2,3" or "2 3"; empty = none) into a bit set; the message says why not. */
 fio_status fio_parse_locks(const char *s, int njoints, unsigned *mask, char *msg, size_t msglen);
 /* A lock set as the `lock` column writes it ("2 3"). */
