@@ -52,7 +52,7 @@ static int compare_option(void *ctx, int id, const char *arg)
         if (a->nbounds == (int)(sizeof a->bounds / sizeof a->bounds[0])) return cli_error("too many --bound");
         a->bounds[a->nbounds++] = arg;
         return 0;
-    case OPT_STARTS: return cli_parse_long("--starts", arg, 1, 100000, &a->starts);
+    case OPT_STARTS: return cli_parse_long("--starts", arg, 1, IDENT_MAX_STARTS, &a->starts);
     case OPT_SEED: return cli_parse_long("--seed", arg, 0, 2147483647L, &a->seed);
     case OPT_THREADS:
         if (cli_parse_long("--threads", arg, 1, 64, &v)) return EXIT_USAGE;
@@ -140,8 +140,12 @@ static int run_model(model_row *row, const char *data_path, const cli_model_opts
     ident_fit_set_unpaired_cost(f, a->unpaired);
     ident_fit_summary s;
     ident_cv_summary cv;
-    if (ident_fit_run(f) || ident_fit_cv(f)) {
+    ident_status st = ident_fit_run(f);
+    if (!st) st = ident_fit_cv(f);
+    if (st) {
         cli_error("--model %s: %s", row->name, ident_fit_errmsg(f));
+        /* bad input or settings end the command; a model whose fit fails is a row that says so */
+        if (st != IDENT_EMODEL && st != IDENT_ENOPOINT && st != IDENT_ENLOPT) goto done;
         row->failed = 1;
         rc = EXIT_OK;
         goto done;

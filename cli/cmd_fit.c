@@ -114,7 +114,7 @@ static int fit_option(void *ctx, int id, const char *arg)
         if (a->nbounds == (int)(sizeof a->bounds / sizeof a->bounds[0])) return cli_error("too many --bound");
         a->bounds[a->nbounds++] = arg;
         return 0;
-    case OPT_STARTS: return cli_parse_long("--starts", arg, 1, 100000, &a->starts);
+    case OPT_STARTS: return cli_parse_long("--starts", arg, 1, IDENT_MAX_STARTS, &a->starts);
     case OPT_SEED:
         if (cli_parse_long("--seed", arg, 0, 2147483647L, &v)) return EXIT_USAGE;
         a->seed = v;
@@ -128,7 +128,7 @@ static int fit_option(void *ctx, int id, const char *arg)
         if (cli_parse_long("--threads", arg, 1, 64, &v)) return EXIT_USAGE;
         a->threads = (int)v;
         return 0;
-    case OPT_MAXEVAL: return cli_parse_long("--maxeval", arg, 1, 100000000, &a->maxeval);
+    case OPT_MAXEVAL: return cli_parse_long("--maxeval", arg, 1, IDENT_MAX_MAXEVAL, &a->maxeval);
     case OPT_CV: a->cv = 1; return 0;
     case OPT_QUIET: a->quiet = 1; return 0;
     case OPT_PARAMS_OUT: a->params_out = arg; return 0;
@@ -400,7 +400,8 @@ int cmd_fit(int argc, char **argv)
     if (st) {
         /* bad settings are usage errors; a model or search that fails is a computation */
         rc = st == IDENT_EMODEL || st == IDENT_ENOPOINT || st == IDENT_ENLOPT ? EXIT_COMPUTE : EXIT_USAGE;
-        cli_fail(rc, "fit failed: %s", ident_fit_errmsg(f));
+        if (rc == EXIT_USAGE) cli_error("%s", ident_fit_errmsg(f));   /* names the file and line where it can */
+        else cli_fail(rc, "fit failed: %s", ident_fit_errmsg(f));
         goto done;
     }
     double omega = flex_arm_omega(ident_fit_arm(f));

@@ -21,6 +21,7 @@ fio_status fio_read_params(const char *path, int max, char (*names)[FIO_NAMELEN]
         goto done;
     }
     int cn = csvr_column(in, "name"), cv = csvr_column(in, "value"), ncols = csvr_nfields(in);
+    if (csvr_duplicate(in)) { st = fio_at(msg, FIO_ESYNTAX, p, csvr_line(in), "column %.60s given twice", csvr_duplicate(in)); goto done; }
     if (cn < 0 || cv < 0) { st = fio_at(msg, FIO_ESYNTAX, p, csvr_line(in), "missing column %s", cn < 0 ? "name" : "value"); goto done; }
     while ((got = csvr_next(in)) == 1) {
         int line = csvr_line(in);

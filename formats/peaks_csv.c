@@ -91,8 +91,9 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
         id = trim(id, buf, sizeof buf);
         if (!*id) { st = bad(in, msg, "empty config id"); goto done; }
         for (int j = 0; j < njoints; j++)
-            if (fio_parse_double(csvr_field(in, col_theta[j]), &deg[j])) {
-                st = bad(in, msg, "theta%d_deg \"%.40s\" is not a finite number", j + 1, csvr_field(in, col_theta[j]));
+            if (fio_parse_angle(csvr_field(in, col_theta[j]), &deg[j])) {
+                st = bad(in, msg, "theta%d_deg \"%.40s\" is not a finite number of degrees (at most 1e9)", j + 1,
+                         csvr_field(in, col_theta[j]));
                 goto done;
             }
         char fam[8];
@@ -102,8 +103,8 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
             goto done;
         }
         pk.family = fam[0];
-        if (fio_parse_double(csvr_field(in, col_freq), &pk.freq) || !(pk.freq > 0)) {
-            st = bad(in, msg, "freq \"%.40s\" is not a positive finite number", csvr_field(in, col_freq));
+        if (fio_parse_double(csvr_field(in, col_freq), &pk.freq) || !(pk.freq > 0 && pk.freq <= IDENT_FREQ_MAX)) {
+            st = bad(in, msg, "freq \"%.40s\" is not a positive number of at most 1e50", csvr_field(in, col_freq));
             goto done;
         }
         if (col_unit >= 0) {
@@ -115,8 +116,9 @@ fio_status fio_read_peaks(const char *path, int njoints, ident_unit unit, ident_
         }
         if (col_sigma >= 0) {
             char sb[64];
-            if (*trim(csvr_field(in, col_sigma), sb, sizeof sb) && (fio_parse_double(sb, &pk.sigma) || !(pk.sigma > 0))) {
-                st = bad(in, msg, "sigma \"%.40s\" is not a positive finite number", csvr_field(in, col_sigma));
+            if (*trim(csvr_field(in, col_sigma), sb, sizeof sb)
+                && (fio_parse_double(sb, &pk.sigma) || !(pk.sigma > 0 && pk.sigma <= IDENT_FREQ_MAX))) {
+                st = bad(in, msg, "sigma \"%.40s\" is not a positive number of at most 1e50", csvr_field(in, col_sigma));
                 goto done;
             }
         }

@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-enum { MAX_LINE = 1024, MAX_STARTS = 100000 };
+enum { MAX_LINE = 1024 };
 
 /* A path from the spec: absolute, or relative to the spec's own directory; "dir/../" pairs are
  * folded, so messages and reports name datasets/x.csv rather than fits/../datasets/x.csv. */
@@ -33,12 +33,21 @@ static void resolve(const char *spec_path, const char *p, char *out, size_t len)
 
 #define bad(msg, path, line, ...) fio_at(msg, FIO_ESYNTAX, path, line, __VA_ARGS__)
 
-/* One statement (words w[nw]) into s. */
-static fio_status statement(fio_spec *s, const char *path, int lineno, char **w, int nw, char *msg)
+/* The statements that hold one value: a second one is refused rather than silently winning. */
+static const char *const single[] = { "data", "arm", "free", "algo", "unit", "starts", "seed", "maxeval" };
+enum { NSINGLE = sizeof single / sizeof single[0] };
+
+/* One statement (words w[nw]) into s; seen[i]: the line of single[i] so far, 0 if none. */
+static fio_status statement(fio_spec *s, const char *path, int lineno, char **w, int nw, int *seen, char *msg)
 {
     char *end;
     int want = strcmp(w[0], "bound") == 0 ? 4 : strcmp(w[0], "set") == 0 ? 3 : 2;
     if (nw != want) return bad(msg, path, lineno, "%s takes %d value%s", w[0], want - 1, want > 2 ? "s" : "");
+    for (int i = 0; i < NSINGLE; i++)
+        if (strcmp(w[0], single[i]) == 0) {
+            if (seen[i]) return bad(msg, path, lineno, "%s given twice (first on line %d)", w[0], seen[i]);
+            seen[i] = lineno;
+        }
     if (strlen(w[1]) >= sizeof s->free_list) return bad(msg, path, lineno, "%s: value too long", w[0]);
     if (strcmp(w[0], "data") == 0) resolve(path, w[1], s->data, sizeof s->data);
     else if (strcmp(w[0], "arm") == 0) resolve(path, w[1], s->arm, sizeof s->arm);
@@ -54,7 +63,7 @@ static fio_status statement(fio_spec *s, const char *path, int lineno, char **w,
         if (ident_unit_parse(w[1], &u)) return bad(msg, path, lineno, "unit %.40s: norm, Hz or rad/s", w[1]);
         snprintf(s->unit, sizeof s->unit, "%.15s", w[1]);
     } else if (strcmp(w[0], "starts") == 0 || strcmp(w[0], "maxeval") == 0) {
-        long hi = w[0][0] == 's' ? MAX_STARTS : 100000000;
+        long hi = w[0][0] == 's' ? IDENT_MAX_STARTS : IDENT_MAX_MAXEVAL;   /* the fit's own limits */
         errno = 0;
         long v = strtol(w[1], &end, 10);
         if (*end || errno || v < 1 || v > hi)
@@ -73,6 +82,9 @@ static fio_status statement(fio_spec *s, const char *path, int lineno, char **w,
             return bad(msg, path, lineno, "bound %.40s: LOWER < UPPER, finite numbers", w[1]);
         if (s->nbounds == FIO_SPEC_MAX_BOUNDS || strlen(w[1]) >= sizeof s->bound[0].name)
             return bad(msg, path, lineno, "too many bounds");
+        for (int i = 0; i < s->nbounds; i++)
+            if (strcmp(s->bound[i].name, w[1]) == 0)
+                return bad(msg, path, lineno, "bound %s given twice (first on line %d)", w[1], s->bound[i].line);
         snprintf(s->bound[s->nbounds].name, sizeof s->bound[0].name, "%s", w[1]);
         s->bound[s->nbounds].lower = lo;
         s->bound[s->nbounds].upper = hi;
@@ -102,7 +114,7 @@ fio_status fio_read_spec(const char *path, fio_spec *s, char *msg)
         return fio_at(msg, FIO_EIO, path, 0, "%s", strerror(errno));
     }
     char line[MAX_LINE + 1];
-    int lineno = 0, c;
+    int lineno = 0, c, seen[NSINGLE] = { 0 };
     fio_status st = FIO_OK;
     while (!st) {
         size_t n = 0;
@@ -129,7 +141,7 @@ fio_status fio_read_spec(const char *path, fio_spec *s, char *msg)
             while (*p && !strchr(" \t\r", *p)) p++;
         }
         if (nw > 5) nw = 6;
-        if (nw) st = statement(s, path, lineno, w, nw, msg);
+        if (nw) st = statement(s, path, lineno, w, nw, seen, msg);
         if (c == EOF) break;
     }
     if (!st && ferror(fp)) st = fio_at(msg, FIO_EIO, path, 0, "read error: %s", strerror(errno));

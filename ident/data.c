@@ -168,10 +168,12 @@ ident_status ident_data_add_peak(ident_data *d, int config, const ident_peak *p)
     if (!d || !p || config < 0 || config >= d->nconfigs) return IDENT_EINVAL;
     d->errmsg[0] = '\0';
     data_config *c = &d->configs[config];
-    if (!(p->freq > 0) || !isfinite(p->freq)) return fail(d, IDENT_EVALUE, "freq %g is not a positive finite number", p->freq);
+    if (!(p->freq > 0 && p->freq <= IDENT_FREQ_MAX))
+        return fail(d, IDENT_EVALUE, "freq %g is not a positive number of at most 1e50", p->freq);
     if (p->unit != IDENT_UNIT_NORM && p->unit != IDENT_UNIT_HZ && p->unit != IDENT_UNIT_RADS)
         return fail(d, IDENT_EVALUE, "unknown frequency unit");
-    if (!(p->sigma >= 0) || !isfinite(p->sigma)) return fail(d, IDENT_EVALUE, "sigma %g is not a finite number >= 0", p->sigma);
+    if (!(p->sigma >= 0 && p->sigma <= IDENT_FREQ_MAX))
+        return fail(d, IDENT_EVALUE, "sigma %g is not a number from 0 to 1e50", p->sigma);
     /* a weight freq/sigma beyond 1e10 would overflow when squared and summed */
     if (p->sigma > 0 && p->sigma < 1e-10 * p->freq)
         return fail(d, IDENT_EVALUE, "sigma %g is below 1e-10 of freq %g", p->sigma, p->freq);
@@ -233,6 +235,24 @@ int ident_data_active_peaks(const ident_data *d)
     int n = 0;
     for (int k = 0; d && k < d->npeaks; k++) n += d->peaks[k].p.family != 'x';
     return n;
+}
+
+ident_status ident_data_check_omega(const ident_data *d, double omega_lo, char *msg)
+{
+    for (int k = 0; k < d->npeaks; k++) {
+        const ident_peak *p = &d->peaks[k].p;
+        /* f / factor(omega) is largest at the smallest omega; normalized data do not move */
+        double v = fmax(p->freq, p->sigma) / ident_unit_factor(p->unit, omega_lo);
+        if (v <= IDENT_FREQ_MAX) continue;
+        const char *what = p->sigma > p->freq ? "sigma" : "freq";
+        double given = fmax(p->freq, p->sigma);
+        if (d->source && *d->source && p->line > 0)
+            return ident_fail(msg, IDENT_EVALUE, "%s:%d: %s %g %s is %g model units at omega = %g, beyond 1e50",
+                              d->source, p->line, what, given, ident_unit_name(p->unit), v, omega_lo);
+        return ident_fail(msg, IDENT_EVALUE, "peak %d: %s %g %s is %g model units at omega = %g, beyond 1e50", k + 1,
+                          what, given, ident_unit_name(p->unit), v, omega_lo);
+    }
+    return IDENT_OK;
 }
 
 ident_data *ident_data_only(const ident_data *d, int c)

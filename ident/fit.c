@@ -166,9 +166,15 @@ static ident_status set_int(ident_fit *f, int *field, int value, int lo, int hi,
     return IDENT_OK;
 }
 
-ident_status ident_fit_set_starts(ident_fit *f, int starts) { return set_int(f, f ? &f->o.starts : NULL, starts, 0, 100000, "starts"); }
+ident_status ident_fit_set_starts(ident_fit *f, int starts)
+{
+    return set_int(f, f ? &f->o.starts : NULL, starts, 0, IDENT_MAX_STARTS, "starts");
+}
 ident_status ident_fit_set_threads(ident_fit *f, int threads) { return set_int(f, f ? &f->o.threads : NULL, threads, 0, 64, "threads"); }
-ident_status ident_fit_set_maxeval(ident_fit *f, int maxeval) { return set_int(f, f ? &f->o.maxeval : NULL, maxeval, 1, 100000000, "maxeval"); }
+ident_status ident_fit_set_maxeval(ident_fit *f, int maxeval)
+{
+    return set_int(f, f ? &f->o.maxeval : NULL, maxeval, 1, IDENT_MAX_MAXEVAL, "maxeval");
+}
 
 ident_status ident_fit_set_seed(ident_fit *f, unsigned long seed)
 {
@@ -228,6 +234,17 @@ ident_loss ident_fit_get_loss(const ident_fit *f, double *scale)
 
 /* ---------------------------------------------------------------- evaluation and run */
 
+/* The data in model units at the smallest omega the fit may try (its lower bound when omega
+ * is free): a peak that would not stay finite there is refused before any search. */
+static ident_status check_scale(ident_fit *f)
+{
+    double lo = flex_arm_omega(f->arm);
+    int om = flex_arm_omega_param(f->arm);
+    for (int j = 0; j < f->o.nfree; j++)
+        if (om >= 0 && f->o.param[j] == om) lo = fmin(lo, f->o.lower[j]);
+    return ident_data_check_omega(f->d, lo, f->errmsg);
+}
+
 ident_status ident_fit_residuals_now(ident_fit *f, const ident_data *d, ident_residual *res, ident_summary *sum)
 {
     evaluator ev;
@@ -249,6 +266,7 @@ ident_status ident_fit_cost(ident_fit *f, const double *values, double *cost, do
     ident_status st = arm ? ident_evaluator_init(&ev, f->d, &f->o, arm) : IDENT_ENOMEM;
     if (st) { flex_arm_free(arm); return fail(f, st, "out of memory"); }
     if (ident_apply_values(&ev, values)) st = fail(f, IDENT_EVALUE, "%s", flex_arm_errmsg(arm));
+    else if ((st = ident_data_check_omega(f->d, flex_arm_omega(arm), f->errmsg))) {}
     else if ((*cost = ident_evaluate(&ev, grad, NULL, NULL)) < 0) st = fail(f, IDENT_EMODEL, "%s", ev.err);
     ident_evaluator_free(&ev);
     flex_arm_free(arm);
@@ -269,8 +287,10 @@ ident_status ident_fit_run(ident_fit *f)
     /* the initial point: the arm's values, as the fit was made */
     if (flex_arm_set_values(f->arm, nf, o->param, f->initial) != FLEX_OK)
         return fail(f, IDENT_EVALUE, "%s", flex_arm_errmsg(f->arm));
+    ident_status st = check_scale(f);
+    if (st) return st;
     memset(&f->sum, 0, sizeof f->sum);
-    ident_status st = ident_fit_residuals_now(f, f->d, f->before, &f->sum.before);
+    st = ident_fit_residuals_now(f, f->d, f->before, &f->sum.before);
     if (st) return st;
     int ns = ident_starts_of(o);
     f->start_f = malloc((size_t)ns * sizeof *f->start_f);
@@ -313,10 +333,12 @@ ident_status ident_fit_evaluate(ident_fit *f)
     if (ident_data_active_peaks(f->d) == 0) return fail(f, IDENT_EVALUE, "no peaks to evaluate");
     if (flex_arm_set_values(f->arm, nf, o->param, f->initial) != FLEX_OK)
         return fail(f, IDENT_EVALUE, "%s", flex_arm_errmsg(f->arm));
+    ident_status st = check_scale(f);
+    if (st) return st;
     memset(&f->sum, 0, sizeof f->sum);
     memcpy(f->value, f->initial, sizeof f->value);
     f->sum.best_start = -1;
-    ident_status st = ident_fit_residuals_now(f, f->d, f->before, &f->sum.before);
+    st = ident_fit_residuals_now(f, f->d, f->before, &f->sum.before);
     if (!st) st = ident_fit_residuals_now(f, f->d, f->after, &f->sum.after);
     if (!st) st = ident_statistics(f, f->errmsg);
     if (st) return st;

@@ -208,6 +208,10 @@ double ident_chisq_quantile(double p, double dof);   /* x with P(X <= x) = p */
 void ident_jacobi_svd(int m, int n, double *a, double *s, double *v);
 /* The number of peaks of d that take part (not ignored). */
 int ident_data_active_peaks(const ident_data *d);
+/* Whether every peak's frequency and sigma, in model units at any omega from omega_lo up, stay
+ * within IDENT_FREQ_MAX (the objective pairs in model units, reports convert through them):
+ * IDENT_OK, or IDENT_EVALUE with "SOURCE:LINE: why" in msg. */
+ident_status ident_data_check_omega(const ident_data *d, double omega_lo, char *msg);
 /* A copy of configuration c alone. */
 ident_data *ident_data_only(const ident_data *d, int c);
 /* A fit with parameter j of f fixed at value (natural units) and the others free with f's

@@ -162,9 +162,11 @@ ident_status ident_residuals(const flex_arm *arm, const ident_data *d, ident_res
     o.loss = IDENT_LOSS_L2;
     o.loss_scale = 0.05;
     o.unpaired = NAN;
+    ident_status st = ident_data_check_omega(d, flex_arm_omega(arm), msg);
+    if (st) return st;
     flex_arm *copy = flex_arm_copy(arm);
     evaluator ev;
-    ident_status st = copy ? ident_evaluator_init(&ev, d, &o, copy) : IDENT_ENOMEM;
+    st = copy ? ident_evaluator_init(&ev, d, &o, copy) : IDENT_ENOMEM;
     if (st) { flex_arm_free(copy); return ident_fail(msg, st, "out of memory"); }
     if (ident_evaluate(&ev, NULL, res, sum) < 0) st = ident_fail(msg, IDENT_EMODEL, "%s", ev.err);
     ident_evaluator_free(&ev);

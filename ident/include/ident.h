@@ -41,8 +41,16 @@ enum {
     IDENT_ERRLEN = 4608,               /* message buffers: room for a whole path and a line */
     IDENT_MAX_FREE = 16,               /* free parameters of a fit */
     IDENT_MAX_PEAKS_PER_CONFIG = 64,   /* measured peaks of one configuration */
-    IDENT_IDLEN = 64                   /* configuration ids, including the NUL */
+    IDENT_IDLEN = 64,                  /* configuration ids, including the NUL */
+    IDENT_MAX_STARTS = 100000,         /* starts of a search (ident_fit_set_starts); the fit
+                                          specification and the command line take the same */
+    IDENT_MAX_MAXEVAL = 100000000      /* objective evaluations per local search */
 };
+
+/* Measured frequencies and sigmas beyond 1e50 are refused, as the model refuses parameter
+ * values beyond it: nothing physical is that large, and a value within it stays finite
+ * through every unit conversion and squared residual. */
+#define IDENT_FREQ_MAX 1e50
 
 /* ---------------------------------------------------------------- units */
 
@@ -92,8 +100,9 @@ ident_status ident_data_set_source(ident_data *d, const char *source, const char
  * before, an empty one, one longer than IDENT_IDLEN - 1 or non-finite angles. */
 ident_status ident_data_add_config(ident_data *d, const char *id, const double *deg, unsigned locks,
                                    int line, int *index);
-/* A peak of configuration `config`. Checked: freq > 0 and finite, sigma >= 1e-10 freq (or 0),
- * family t, r, 0 or x, pin in 0..FLEX_MAX_COORDS, at most IDENT_MAX_PEAKS_PER_CONFIG. */
+/* A peak of configuration `config`. Checked: 0 < freq <= IDENT_FREQ_MAX, sigma 0 or from
+ * 1e-10 freq to IDENT_FREQ_MAX, family t, r, 0 or x, pin in 0..FLEX_MAX_COORDS, at most
+ * IDENT_MAX_PEAKS_PER_CONFIG. */
 ident_status ident_data_add_peak(ident_data *d, int config, const ident_peak *p);
 /* A copy without configuration `config` (leave-one-out); NULL on allocation failure. */
 ident_data *ident_data_without(const ident_data *d, int config);
