@@ -89,7 +89,7 @@ int cli_parse(int argc, char **argv, const cli_command *cmd, cli_model_opts *o, 
     for (const struct option *p = cmd->options; p && p->name && n < MAX_OPTIONS; p++) table[n++] = *p;
     table[n] = (struct option){ NULL, 0, NULL, 0 };
     opterr = 0;
-    optind = 1;
+    optind = 0;   /* 0, not 1: getopt forgets a half-scanned argument of an earlier parse (fuzzing, tests) */
     int c;
     while ((c = getopt_long(argc, argv, "", table, NULL)) != -1) {
         int st;

@@ -248,7 +248,8 @@ static void print_parameters(FILE *fp, const ident_fit *f, const ident_fit_summa
         ident_param p;
         ident_fit_param(f, j, &p);
         fprintf(fp, "%-8s %14.8g ", p.name, p.value);
-        if (isfinite(p.se)) fprintf(fp, "%12.4g %7.1f%% ", p.se, 100 * p.rel_se);
+        if (isfinite(p.se) && isfinite(p.rel_se)) fprintf(fp, "%12.4g %7.1f%% ", p.se, 100 * p.rel_se);
+        else if (isfinite(p.se)) fprintf(fp, "%12.4g %8s ", p.se, "-");   /* at value 0: no relative error */
         else fprintf(fp, "%12s %8s ", "undetermined", "-");
         if (isfinite(p.ci_low) && isfinite(p.ci_high)) {
             char iv[64];
