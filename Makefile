@@ -80,7 +80,7 @@ SONAME      := libflexid.so.$(SOVERSION)
 FUZZ_TARGETS := arm peaks sweep spec cli
 UNIT_TESTS  := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce \
                $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads
-CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli
+CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli $(BUILD)/test_hardening_cli
 TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
 
 .PHONY: all test bench deps deps-ci clean sanitize memcheck limits fuzz fuzzers help install uninstall \

@@ -41,7 +41,7 @@ typedef struct {
 static int bode_option(void *ctx, int id, const char *arg)
 {
     bode_args *a = ctx;
-    char err[512];
+    char err[FIO_ERRLEN];
     switch (id) {
     case OPT_INPUT: a->input = arg; return 0;
     case OPT_OUTPUT: a->outputs = arg; return 0;

@@ -107,7 +107,7 @@ static int fit_option(void *ctx, int id, const char *arg)
 {
     fit_args *a = ctx;
     long v;
-    char err[512];
+    char err[FIO_ERRLEN];
     switch (id) {
     case OPT_FREE: a->free_list = arg; return 0;
     case OPT_BOUND:

@@ -178,27 +178,24 @@ static int run_config(freq_run *r, const char *id, const double *deg, unsigned l
 static int run_configs_file(freq_run *r)
 {
     char err[FIO_ERRLEN];
-    fio_configs *in;
-    if (fio_configs_open(r->o->configs, r->njoints, &in, err)) return cli_error("%s", err);
-    int rc = EXIT_OK;
-    for (int pass = 0; pass < 2 && rc == EXIT_OK; pass++) {
-        if (pass == 1) {
-            if (fio_configs_rewind(in, err)) { rc = cli_error("%s", err); break; }
-            print_header(r);
-        }
-        int nrows = 0, got;
-        const char *id;
-        double deg[FLEX_MAX_JOINTS];
-        unsigned locks;
-        while (rc == EXIT_OK && (got = fio_configs_next(in, &id, deg, &locks, err)) == 1) {
-            nrows++;
-            r->x = nrows;
-            if (pass == 1) rc = run_config(r, id, deg, locks);
-        }
-        if (rc == EXIT_OK && got < 0) rc = cli_error("%s", err);
-        if (rc == EXIT_OK && nrows == 0) rc = cli_error("%s: no configurations (header only)",
-                                                        strcmp(r->o->configs, "-") ? r->o->configs : "<stdin>");
+    fio_configs *in = NULL;
+    long nrows = 0;
+    if (fio_configs_open(r->o->configs, r->njoints, &in, err) || fio_configs_check(in, &nrows, err)) {
+        if (in) fio_configs_close(in);
+        return cli_error("%s", err);
     }
+    int rc = EXIT_OK, got;
+    if (nrows == 0)
+        rc = cli_error("%s: no configurations (header only)", strcmp(r->o->configs, "-") ? r->o->configs : "<stdin>");
+    else print_header(r);
+    const char *id;
+    double deg[FLEX_MAX_JOINTS];
+    unsigned locks;
+    for (int row = 1; rc == EXIT_OK && (got = fio_configs_next(in, &id, deg, &locks, err)) == 1; row++) {
+        r->x = row;
+        rc = run_config(r, id, deg, locks);
+    }
+    if (rc == EXIT_OK && got < 0) rc = cli_error("%s", err);   /* the file changed under us */
     fio_configs_close(in);
     return rc;
 }
@@ -210,7 +207,7 @@ typedef struct {
 static int path_option(void *ctx, int id, const char *arg)
 {
     path_args *a = ctx;
-    char err[512];
+    char err[FIO_ERRLEN];
     switch (id) {
     case OPT_FROM: a->from = arg; return 0;
     case OPT_TO: a->to = arg; return 0;
@@ -242,7 +239,7 @@ static int freq_main(int argc, char **argv, int path)
     int first, pr = cli_parse(argc, argv, &cmd, &o, &sa, &first);
     if (pr >= 0) return pr;
     const char *from = sa.from, *to = sa.to, *steps = sa.steps, *plot = sa.plot;
-    char err[512];
+    char err[FIO_ERRLEN];
     if (path) {
         int ranged = from || to || steps;
         if (ranged && (!from || !to || !steps)) return cli_error("sweep: --from, --to and --steps go together");

@@ -65,7 +65,7 @@ typedef struct {
 static int map_option(void *ctx, int id, const char *arg)
 {
     map_args *a = ctx;
-    char err[512], *end = NULL;
+    char err[FIO_ERRLEN], *end = NULL;
     switch (id) {
     case OPT_TH2: a->r2 = arg; return 0;
     case OPT_TH3: a->r3 = arg; return 0;

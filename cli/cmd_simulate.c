@@ -205,6 +205,12 @@ int cmd_simulate(int argc, char **argv)
         rc = write_sweep(fp, arm, ws, &o, &sa, locks, noise, seed);
         goto finish;
     }
+    fio_configs *at = NULL;
+    if (a.at_configs && (fio_configs_open(a.at_configs, nj, &at, err) || fio_configs_check(at, NULL, err))) {
+        rc = cli_error("%s", err);   /* checked completely first: bad input writes nothing */
+        fio_configs_close(at);
+        goto finish;
+    }
     print_provenance(fp, "measured peaks", argc, argv, arm);
     if (a.at_configs)
         fprintf(fp, "# arm: %s; configurations of %s seed=%llu noise=%g (relative, normal) families=%s lock=%s\n",
@@ -221,9 +227,7 @@ int cmd_simulate(int argc, char **argv)
     fio_format_locks(locks, nj, lockcol, sizeof lockcol);
 
     ident_sim *sim = ident_sim_new(arm, seed, noise, families, locks);
-    fio_configs *at = NULL;
-    if (!sim) { rc = cli_error("out of memory"); goto finish; }
-    if (a.at_configs && fio_configs_open(a.at_configs, nj, &at, err)) { rc = cli_error("%s", err); ident_sim_free(sim); goto finish; }
+    if (!sim) { rc = cli_error("out of memory"); fio_configs_close(at); goto finish; }
     for (long i = 0; (at || i < nconf) && rc == EXIT_OK; i++) {
         double deg[FLEX_MAX_JOINTS];
         ident_peak pk[FLEX_MAX_COORDS];

@@ -111,3 +111,16 @@ int fio_configs_next(fio_configs *c, const char **id, double *deg, unsigned *loc
         return fio_at(msg, FIO_ESYNTAX, p, line, "lock %s", err);
     return 1;
 }
+
+fio_status fio_configs_check(fio_configs *c, long *nrows, char *msg)
+{
+    const char *id;
+    double deg[FLEX_MAX_JOINTS];
+    unsigned locks;
+    long n = 0;
+    int got;
+    while ((got = fio_configs_next(c, &id, deg, &locks, msg)) == 1) n++;
+    if (got < 0) return (fio_status)got;
+    if (nrows) *nrows = n;
+    return fio_configs_rewind(c, msg);
+}

@@ -72,6 +72,10 @@ void fio_configs_close(fio_configs *c);
 int fio_configs_next(fio_configs *c, const char **id, double *deg, unsigned *locks, char *msg);
 /* Back to the first row (standard input too: it is kept). */
 fio_status fio_configs_rewind(fio_configs *c, char *msg);
+/* Every row read once (a bad one refused with its line), then back to the first: a list
+ * checked completely before anything is written. Its number of rows into *nrows (may be
+ * NULL). */
+fio_status fio_configs_check(fio_configs *c, long *nrows, char *msg);
 
 /* ---------------------------------------------------------------- parameter files */
 
