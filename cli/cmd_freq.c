@@ -18,8 +18,9 @@ static const char freq_usage[] =
     "                   [--unit norm|Hz|rad/s] [--format table|csv]\n"
     "\n"
     "Natural frequencies and mode families (t tangential, r radial) of the arm linearized at\n"
-    "each configuration; rigid modes print 0, an unstable mode (gravity) prints minus its\n"
-    "growth rate. Angles in degrees, one per joint.\n"
+    "each configuration (under gravity at its static equilibrium: `flexid kin` prints the sag);\n"
+    "rigid modes print 0, an unstable mode (gravity) prints minus its growth rate. A buckled\n"
+    "arm (no stable equilibrium) fails with exit status 1. Angles in degrees, one per joint.\n"
     "\n"
     "  --arm FILE        arm description (docs/arm-format.md); default: the reference arm\n"
     "  --set NAME=VALUE  override a named parameter (repeatable)\n"
@@ -29,10 +30,13 @@ static const char freq_usage[] =
     "  --lock J,...      lock joints (added to a row's lock column)\n"
     "  --unit U          norm (multiples of omega, default), Hz or rad/s\n"
     "  --format F        table (default) or csv: config,theta*_deg,mode,family,freq,\n"
-    "                    mode_label (T1, R1: flexible modes counted by family)\n"
+    "                    mode_label,tshare (mode_label: T1, R1, flexible modes counted by\n"
+    "                    family; tshare: the tangential share of the mode's kinetic energy,\n"
+    "                    0..1, the family is t from 0.5 up)\n"
     "\n"
-    "Locking a joint brakes its rotor: a rigid joint's angle is held; behind a compliant gear\n"
-    "the link side still moves on the gear spring.\n";
+    "Locking a joint brakes its rotor: a rigid joint's angle is held (a joint without a gear,\n"
+    "or with gear=inf); behind a compliant gear (finite gear=) the link side still moves on\n"
+    "the gear spring.\n";
 
 static const char sweep_usage[] =
     "usage: flexid sweep [--arm FILE] [--set NAME=VALUE]... [--params-in FILE]\n"
@@ -56,6 +60,7 @@ typedef struct {
     double unit;
     int njoints, rows;
     int ids[FLEX_MAX_COORDS];
+    double tshare[FLEX_MAX_COORDS];
     /* for --plot: one entry per printed mode */
     int keep, nkept, cap;
     double *kx, *kf;
@@ -127,7 +132,7 @@ static void print_header(const freq_run *r)
     if (r->o->csv) {
         printf("config");
         fio_angle_header(stdout, r->njoints);
-        printf(",mode,family,freq,mode_label%s\n", r->tracker ? ",track" : "");   /* track stays last */
+        printf(",mode,family,freq,mode_label,tshare%s\n", r->tracker ? ",track" : "");   /* track stays last */
     } else {
         printf("%-10s", "config");
         for (int j = 0; j < r->njoints; j++) printf(" %9s%d", "theta", j + 1);
@@ -149,6 +154,7 @@ static int run_config(freq_run *r, const char *id, const double *deg, unsigned l
     const double *freq = flex_freqs(r->ws);
     const flex_family *family = flex_families(r->ws);
     int nm = flex_nmodes(r->ws);
+    for (int m = 0; m < nm; m++) flex_mode_tshare(r->ws, m, &r->tshare[m]);
     for (int m = 0; m < nm; m++) {
         double f = freq[m] * r->unit;
         char fam = (char)family[m], label[8] = "-";
@@ -158,7 +164,7 @@ static int run_config(freq_run *r, const char *id, const double *deg, unsigned l
         if (r->o->csv) {
             fio_csv_field(stdout, id);
             for (int j = 0; j < r->njoints; j++) printf(",%.10g", deg[j]);
-            printf(",%d,%c,%.10g,%s", m + 1, fam, f, l > 0 ? label : "");
+            printf(",%d,%c,%.10g,%s,%.6g", m + 1, fam, f, l > 0 ? label : "", r->tshare[m]);
             if (r->tracker) printf(",%d", r->ids[m]);
             putchar('\n');
         } else {

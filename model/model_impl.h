@@ -1,12 +1,15 @@
 /* model_impl.h: the model's private layout, shared by its sources: the arm (arm.c reads it),
  * the workspace (ws.c allocates it) and the internal steps of an evaluation, one file each:
- * chain.c (frames), assemble.c (M, K), blocks.c (uncoupled blocks), reduce.c (condensation and
- * eigenproblem on plain matrices), family.c (mode families), sens.c (sensitivities), eval.c
- * (the evaluation and its results). Not part of the public interface. */
+ * chain.c (frames, rotation vectors), assemble.c (M, K), static.c (the static equilibrium under
+ * gravity), blocks.c (uncoupled blocks), reduce.c (condensation and eigenproblem on plain
+ * matrices), family.c (mode families), sens.c (sensitivities), eval.c (the evaluation and its
+ * results). Not part of the public interface. */
 #ifndef FLEX_MODEL_IMPL_H
 #define FLEX_MODEL_IMPL_H
 
 #include "flex.h"
+
+#include <math.h>
 
 enum { FLEX_NAMELEN = 32, FLEX_MAX_ELEMS = 96, FLEX_MAX_FIELDS = 7 };
 
@@ -26,15 +29,19 @@ typedef enum { EL_JOINT, EL_RIGID, EL_ROTATE, EL_FLEX, EL_BODY } flex_elem_kind;
 enum { JF_OFFSET, JF_INERTIA, JF_GEAR };                            /* joint (offset in deg) */
 enum { RF_X, RF_Y, RF_Z };                                          /* rigid */
 enum { TF_ANGLE };                                                  /* rotate (deg) */
-enum { FF_LENGTH, FF_KBY, FF_KBZ, FF_KT };                          /* flex */
+enum { FF_LENGTH, FF_KBY, FF_KBZ, FF_KT, FF_EIY, FF_EIZ, FF_GJ };   /* flex */
 enum { BF_MASS, BF_IXX, BF_IYY, BF_IZZ, BF_IXY, BF_IXZ, BF_IYZ };  /* body */
 
 typedef struct {
     flex_elem_kind kind;
     int line;                       /* line of the description, for messages */
     int axis;                       /* 0,1,2 = x,y,z: joint and rotate */
-    int geared;                     /* joint: has a compliant gear (rotor coordinate) */
+    int geared;                     /* joint: has a gear field (rotor coordinate); the gear is
+                                       compliant while its value is finite, rigid at +inf */
+    int physical;                   /* flex: bit 0, 1, 2 set when eiy, eiz, gj give the stiffness
+                                       of the y bending, z bending, torsion (else kby, kbz, kt) */
     int coord;                      /* first coordinate: joint link side; flex vy (5 follow) */
+    int rotor;                      /* joint with a gear: its rotor coordinate (else -1) */
     int index;                      /* joint number (0-based) or body number */
     flex_value field[FLEX_MAX_FIELDS];
 } flex_elem;
@@ -58,16 +65,20 @@ struct flex_arm_s {
     int nparams;
     char param_name[FLEX_MAX_PARAMS][FLEX_NAMELEN];
     double param_value[FLEX_MAX_PARAMS];
+    int param_line[FLEX_MAX_PARAMS];    /* line of each declaration */
     int nelems, ncoords, njoints, nbodies;
     flex_elem elem[FLEX_MAX_ELEMS];
     flex_coord coord[FLEX_MAX_COORDS];
     int joint_elem[FLEX_MAX_JOINTS];    /* element of joint j */
     int body_elem[FLEX_MAX_BODIES];     /* element of body b */
-    int body_ncoords[FLEX_MAX_BODIES];  /* coordinates upstream of body b (those that move it) */
+    int body_ncoords[FLEX_MAX_BODIES];  /* coordinates upstream of body b (those that move it;
+                                           rotors, which move no body, are numbered after all
+                                           the others and never among them) */
     char joint_name[FLEX_MAX_JOINTS][FLEX_NAMELEN];
     char body_name[FLEX_MAX_BODIES][FLEX_NAMELEN];
     flex_value omega, gravity;
     int omega_line, gravity_line;       /* lines of the statements (0: not given) */
+    flex_gravity_pose gravity_pose;     /* where gravity is linearized (gravity ... linearize=) */
     char source[4096];                  /* name of the description, for messages */
     char errmsg[FLEX_ERRLEN];
 };
@@ -87,14 +98,43 @@ flex_status flex_arm_check(const flex_arm *arm, const double *pv, char *msg);
 /* Rotation by angle (rad) about frame axis `axis`, column-major 3x3. */
 void flex_axis_rotation(int axis, double angle, double r[9]);
 
+/* The stiffnesses of flexible link e with parameter values pv: k[0] for deflection along y
+ * (kby, or eiy / L^3), k[1] along z, k[2] torsion (kt, or gj / L); returns the length L. */
+double flex_link_stiffness(const double *pv, const flex_elem *e, double k[3]);
+
+/* Is the gear of joint element e rigid (a gear field at +inf) with parameter values pv? Then its
+ * rotor coordinate is tied to the link side. */
+static inline int flex_gear_rigid(const double *pv, const flex_elem *e)
+{
+    return e->geared && flex_value_of(pv, e->field[JF_GEAR]) == INFINITY;
+}
+
+/* Coordinate a torque on joint j (0-based) acts on with parameter values pv: the rotor of a
+ * compliant gear, else the link side. */
+static inline int flex_input_coord(const flex_arm *arm, const double *pv, int j)
+{
+    const flex_elem *e = &arm->elem[arm->joint_elem[j]];
+    return e->geared && !flex_gear_rigid(pv, e) ? e->rotor : e->coord;
+}
+
 /* ---------------------------------------------------------------- the chain (chain.c) */
 
-/* Frames along the chain at angles theta and parameter values pv, with the link-end
- * deflections q (NULL: none; flexible transform of docs/model.md). Any output may be NULL:
- * per coordinate its world axis or direction u[3 n] and pivot o[3 n]; per body its position
+/* Frames along the chain at angles theta and parameter values pv, displaced by q (NULL: the
+ * undeflected pose): the link side of a joint turns by q[its coordinate] beyond theta, a link
+ * end shifts by (0, vy, vz) and turns by the exact rotation expm([phi]x) (docs/model.md,
+ * "Gravity"). Any output may be NULL: per coordinate its world axis or direction u[3 n] and
+ * pivot o[3 n] at that pose (for an end rotation the axis is the frame's rotation through the
+ * left Jacobian of expm, so that Jv = u x (p - o), Jw = u stay exact); per body its position
  * bpos[3 nb] and orientation brot[9 nb] (axes as columns). */
 void flex_chain_walk(const flex_arm *arm, const double *pv, const double *theta, const double *q,
                      double *u, double *o, double *bpos, double *brot);
+
+/* Rotation vectors (chain.c): with th = |phi|, expm([phi]x) = I + a [phi]x + b [phi]x^2 and the
+ * left Jacobian (d expm / d phi_k = [J e_k]x expm) J = I + b [phi]x + c [phi]x^2; db and dc are
+ * b'(th) / th and c'(th) / th, for the derivative of J. Any output but the first may be NULL. */
+void flex_rotvec_coefficients(double th, double *a, double *b, double *c, double *db, double *dc);
+void flex_rotvec_exp(const double phi[3], double r[9]);
+void flex_rotvec_jacobian(const double phi[3], double jl[9]);
 
 /* ---------------------------------------------------------------- the workspace (ws.c) */
 
@@ -105,8 +145,19 @@ struct flex_ws_s {
     char errmsg[FLEX_ERRLEN];
     double pv[FLEX_MAX_PARAMS];      /* parameter values of the last evaluation */
     double theta[FLEX_MAX_JOINTS];   /* configuration of the last evaluation */
-    char *locked;              /* per coordinate: removed by a lock */
+    char *locked;              /* per coordinate, at the last evaluation: 0 active, LOCK_HELD held
+                                  by a lock, LOCK_TIED a rotor tied to its rigid gear's link side */
     int have_result;           /* the last evaluation succeeded */
+    int equilibrium;           /* the last evaluation linearized at the static equilibrium */
+
+    /* the static equilibrium under gravity (static.c) */
+    double *qstat;             /* n: static deflection q* (0 when not solved) */
+    double *qwalk;             /* n: the displacement the frames below were walked at */
+    double *qnext, *qtrial;    /* n: continuation's next point, the line search's trial point */
+    double *sgrad, *sstep;     /* n: Newton's gradient (all coordinates), step (free ones) */
+    double *kel, *sfac;        /* n x n: elastic stiffness; Cholesky factor of the free block */
+    int *sfree;                /* the coordinates free in the static solve */
+    int nsfree;
 
     /* kinematics at the configuration */
     double *u, *o;             /* per coordinate: world axis or direction (3), pivot point (3) */
@@ -135,14 +186,42 @@ struct flex_ws_s {
     int *bcls, *iscratch;
 };
 
+enum { LOCK_HELD = 1, LOCK_TIED = 2 };
+
 /* ---------------------------------------------------------------- evaluation steps */
 
+/* Frames and Jacobians of ws at displacement ws->qwalk (the undeflected pose, q = NULL, when
+ * ws->equilibrium is off, so that evaluations without gravity walk exactly as they always did). */
+void flex_walk(flex_ws *ws, const double *pv);
 /* Jacobians of every body at the frames in ws (u, o, bpos). */
 void flex_body_jacobians(flex_ws *ws);
-/* M = sum rotor J e e^T + sum_b m Jv^T Jv + Jw^T (R I R^T) Jw, with parameter values pv. */
+/* M = sum rotor J e e^T + sum_b m Jv^T Jv + Jw^T (R I R^T) Jw, with parameter values pv (a
+ * rotor tied to a rigid gear puts its inertia on the link side). */
 void flex_assemble_mass(const flex_ws *ws, const double *pv, double *mm);
-/* K: elastic blocks of each link, gear springs, gravity Hessian, with parameter values pv. */
+/* The elastic stiffness: cantilever blocks of each link and compliant gear springs. */
+void flex_assemble_elastic(const flex_ws *ws, const double *pv, double *kk);
+/* K: the elastic stiffness plus the gravity Hessian at the frames in ws: exact (static.c) when
+ * ws->equilibrium is on, else that of the undeflected pose with the linear end rotation. */
 void flex_assemble_stiffness(const flex_ws *ws, const double *pv, double *kk);
+
+/* ---------------------------------------------------------------- static equilibrium (static.c) */
+
+/* Adds to grad (n, may be NULL) and hess (n x n, may be NULL) the gradient and Hessian of the
+ * gravity potential g sum_b m_b z_b (g given: the continuation scales it) at the frames in ws
+ * (walked at ws->qwalk), with exact rotations of the link ends. */
+void flex_gravity_derivatives(const flex_ws *ws, const double *pv, double g, double *grad, double *hess);
+/* The coordinates free in the static solve (deflections, link sides of compliant gears) into
+ * ws->sfree. */
+void flex_static_coords(flex_ws *ws, const double *pv);
+/* Solve grad V = 0 for ws->qstat under gravity with the rotors held (Newton from the undeflected
+ * pose, continuation in g when that fails); FLEX_EBUCKLED when the equilibrium followed from
+ * g = 0 stops being stable. Leaves ws->qwalk = ws->qstat with the frames walked there. */
+flex_status flex_static_solve(flex_ws *ws, const double *pv);
+/* Cholesky factor of the free block of the n x n symmetric a into ws->sfac; 0 when it is
+ * positive definite. */
+int flex_static_factor(flex_ws *ws, const double *a);
+/* x (length nsfree, in place) <- (free block)^-1 x with the factor of flex_static_factor. */
+void flex_static_solve_factored(const flex_ws *ws, double *x);
 /* Group the active coordinates into blocks that M and K do not couple. */
 void flex_split_blocks(flex_ws *ws);
 
@@ -150,7 +229,8 @@ void flex_split_blocks(flex_ws *ws);
  * both (CLASS_MIXED, an axis neither parallel nor perpendicular to the plane's normal). */
 enum { CLASS_T = 1, CLASS_R = 2, CLASS_MIXED = 3 };
 int flex_coord_class(const flex_ws *ws, int c);
-/* Tangential share of the kinetic energy of a full-coordinate shape. */
+/* Tangential share of the kinetic energy of a full-coordinate shape, from the exact split of
+ * each body's and rotor's energy into motion along the plane's normal and in the plane. */
 double flex_tangential_share(const flex_ws *ws, const double *phi);
 
 /* ---------------------------------------------------------------- reduction (reduce.c) */

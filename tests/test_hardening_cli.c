@@ -524,7 +524,9 @@ static void test_row12_silent_oddities(void **state)
         {"dup-configs.csv", "config,theta1_deg,theta2_deg,theta2_deg,theta3_deg\na,0,60,61,60\n",
          {"freq", "--configs", "@", NULL}},
         {"dup-sweep.csv", "freq,magnitude,magnitude\n1,1,2\n2,1,2\n3,5,2\n4,1,2\n5,1,2\n6,1,2\n7,1,2\n8,1,2\n9,1,2\n",
-         {"peaks", "@", NULL}},
+         {"peaks", "@", "--at", "0,60,60", NULL}},
+        {"dup-manifest.csv", "test,sweep,theta1_deg,theta2_deg,theta3_deg,lock,input,output,output\nt,s.csv,0,0,0,,tau1,th1,th1\n",
+         {"peaks", "--campaign", "@", NULL}},
         {"dup-params.csv", "name,value,value\nk,1,2\n", {"freq", "--at", "0,60,60", "--params-in", "@", NULL}},
     };
     for (size_t i = 0; i < sizeof dup / sizeof dup[0]; i++) {

@@ -3,7 +3,9 @@
  *
  * Each test reaches the answer by a route of its own:
  *  - reference_structure: the coordinate and parameter names of notes 2 and arm-format.md.
- *  - notes_table, tip_inertia_and_locks, gravity_examples: the validated numbers of notes 5, 6, 8.
+ *  - notes_table, tip_inertia_and_locks: the validated numbers of notes 5, 6; gravity_examples
+ *    the numbers of the legacy linearization at the undeflected pose (gravity linearize=
+ *    undeflected; the static equilibrium, the default, is tested in test_gravity.c).
  *  - gravity_pendulum: a compound pendulum, w^2 = g m r sin(a) / (J + m r^2), signed.
  *  - paper_closed_forms: the paper's normalized 7x7 M-bar and K-bar (eqs 26-28 with the notes'
  *    corrections) built here, solved with LAPACKE_dsygv, against the library's eigenvalues.
@@ -203,27 +205,21 @@ static double get_param_at(const char *file, int line, const flex_arm *arm, cons
 #define GET_PARAM(arm, name) get_param_at(__FILE__, __LINE__, (arm), (name))
 
 /* Kind of each coordinate: j > 0 the link side of joint j, -j its geared rotor, 0 a deflection.
- * The rotor of a compliant gear is NAME_rotor and the torque acts on it (flex_arm_joint_input). */
+ * The rotor of a gear is NAME_rotor; the torque acts on it while the gear is compliant
+ * (flex_arm_joint_input), on the link side while it is rigid (gear = inf). */
 static void classify_coords(const flex_arm *arm, int kind[NMAX])
 {
     int n = flex_arm_ncoords(arm);
-    for (int i = 0; i < n; i++)
-        kind[i] = 0;
+    for (int i = 0; i < n; i++) {
+        int j = 0;
+        CHECK_TRUE(flex_arm_coord_joint(arm, i, &j) == FLEX_OK);
+        const char *name = flex_arm_coord_name(arm, i);
+        size_t len = strlen(name);
+        kind[i] = len > 6 && strcmp(name + len - 6, "_rotor") == 0 ? -j : j;
+    }
     for (int j = 1; j <= flex_arm_njoints(arm); j++) {
         int c = flex_arm_joint_input(arm, j);
-        CHECK_TRUE(c >= 0 && c < n);
-        const char *name = flex_arm_coord_name(arm, c);
-        size_t len = strlen(name);
-        if (len > 6 && strcmp(name + len - 6, "_rotor") == 0) {
-            char link[64];
-            CHECK_TRUE(len - 6 < sizeof link);
-            memcpy(link, name, len - 6);
-            link[len - 6] = '\0';
-            kind[c] = -j;
-            kind[COORD(arm, link)] = j;
-        } else {
-            kind[c] = j;
-        }
+        CHECK_TRUE(c >= 0 && c < n && (kind[c] == j || kind[c] == -j));
     }
 }
 
@@ -375,11 +371,14 @@ static void test_reference_structure(void **state)
     (void)state;
     set_ctx("reference arm");
     flex_arm *arm = REFERENCE_ARM();
+    /* the 13 of notes 2, and a rotor per joint (drive compliance kg1..kg3, rigid by default:
+     * tied to the link side) */
     static const char *const coords[] = {"th1", "th2", "vy2", "vz2", "phx2", "phy2", "phz2",
-                                         "th3", "vy3", "vz3", "phx3", "phy3", "phz3"};
+                                         "th3", "vy3", "vz3", "phx3", "phy3", "phz3",
+                                         "th1_rotor", "th2_rotor", "th3_rotor"};
     CHECK_INT(3, flex_arm_njoints(arm));
     CHECK_INT(2, flex_arm_nbodies(arm));
-    CHECK_INT(13, flex_arm_ncoords(arm));
+    CHECK_INT(16, flex_arm_ncoords(arm));
     for (size_t i = 0; i < sizeof coords / sizeof coords[0]; i++) {
         set_ctx("coordinate %s", coords[i]);
         int c = COORD(arm, coords[i]);
@@ -396,13 +395,18 @@ static void test_reference_structure(void **state)
     static const struct { const char *name; double value; } params[] = {
         {"j1", 0.01342}, {"j2", 0.03728}, {"j3", 0.01342}, {"m", 0.3846}, {"l", 1.0},
         {"k", 1.0},      {"kt", 0.75},    {"jtip", 0.0},   {"kt3", 1.0},  {"g", 0.0},
-        {"omega", 7.631}};
-    CHECK_INT(11, flex_arm_nparams(arm));
+        {"omega", 7.631}, {"kg1", INFINITY}, {"kg2", INFINITY}, {"kg3", INFINITY}, {"jtipx", 0.0}};
+    CHECK_INT(15, flex_arm_nparams(arm));
     for (size_t i = 0; i < sizeof params / sizeof params[0]; i++) {
         set_ctx("parameter %s", params[i].name);
         int idx = flex_arm_param_index(arm, params[i].name);
-        CHECK_TRUE(idx >= 0);
+        CHECK_INT((int)i, idx);   /* the parameters of the paper first, in their old places */
         CHECK_TRUE(strcmp(flex_arm_param_name(arm, idx), params[i].name) == 0);
+        if (isinf(params[i].value)) {   /* a rigid drive */
+            CHECK_TRUE(param_value(arm, idx) == INFINITY);
+            CHECK_TRUE(GET_PARAM(arm, params[i].name) == INFINITY);
+            continue;
+        }
         CHECK_REL(params[i].value, param_value(arm, idx), 1e-15);
         CHECK_REL(params[i].value, GET_PARAM(arm, params[i].name), 1e-15);
     }
@@ -455,12 +459,13 @@ static const notes_example notes_gravity[] = {
     {90, 0, 0, 0.3, 0x6, 1, 1, 4, {0.6011, 3.9387, 6.0837, 16.6106}, "rtrt"},
 };
 
-static void run_notes_examples(const notes_example *ex, size_t n)
+static void run_notes_examples(const notes_example *ex, size_t n, flex_gravity_pose pose)
 {
     for (size_t i = 0; i < n; i++) {
-        set_ctx("th2=%g th3=%g jtip=%g g=%g lock=0x%x", ex[i].th2, ex[i].th3, ex[i].jtip,
-                ex[i].g, ex[i].lock);
+        set_ctx("th2=%g th3=%g jtip=%g g=%g lock=0x%x pose %d", ex[i].th2, ex[i].th3, ex[i].jtip,
+                ex[i].g, ex[i].lock, (int)pose);
         flex_arm *arm = REFERENCE_ARM();
+        CHECK_STATUS(FLEX_OK, flex_arm_set_gravity_pose(arm, pose), flex_arm_errmsg(arm));
         SET_PARAM(arm, "jtip", ex[i].jtip);
         SET_PARAM(arm, "g", ex[i].g);
         flex_ws *ws = WS_NEW(arm);
@@ -476,24 +481,27 @@ static void run_notes_examples(const notes_example *ex, size_t n)
 static void test_notes_table(void **state)
 {
     (void)state;
-    run_notes_examples(notes_table, sizeof notes_table / sizeof notes_table[0]);
+    run_notes_examples(notes_table, sizeof notes_table / sizeof notes_table[0], FLEX_POSE_EQUILIBRIUM);
 }
 
 static void test_tip_inertia_and_locks(void **state)
 {
     (void)state;
-    run_notes_examples(notes_tip, sizeof notes_tip / sizeof notes_tip[0]);
+    run_notes_examples(notes_tip, sizeof notes_tip / sizeof notes_tip[0], FLEX_POSE_EQUILIBRIUM);
 }
 
+/* The legacy linearization (the gravity Hessian of the undeflected pose, which is no equilibrium):
+ * kept as a named option, with the numbers it always gave. */
 static void test_gravity_examples(void **state)
 {
     (void)state;
-    run_notes_examples(notes_gravity, sizeof notes_gravity / sizeof notes_gravity[0]);
+    run_notes_examples(notes_gravity, sizeof notes_gravity / sizeof notes_gravity[0], FLEX_POSE_UNDEFLECTED);
 
     /* Held up near the vertical with th2 and th3 free, the arm is an inverted pendulum: an
      * eigenvalue below zero is reported as a negative frequency, -sqrt(-lambda). */
     set_ctx("reference, g=0.3, th2=20 th3=10, free");
     flex_arm *arm = REFERENCE_ARM();
+    CHECK_STATUS(FLEX_OK, flex_arm_set_gravity_pose(arm, FLEX_POSE_UNDEFLECTED), flex_arm_errmsg(arm));
     SET_PARAM(arm, "g", 0.3);
     flex_ws *ws = WS_NEW(arm);
     double th[3] = {0.0, deg(20), deg(10)};
@@ -1114,11 +1122,27 @@ static void pose_at(const char *file, int line, const flex_arm *arm, const doubl
 #define POSE(arm, theta, q, b, pos, rot) \
     pose_at(__FILE__, __LINE__, (arm), (theta), (q), (b), (pos), (rot))
 
-/* Central differences of the pose along coordinate i (a joint angle or a deflection). */
-static void pose_difference(const flex_arm *arm, const int *kind, const double *theta, int i,
-                            int b, double dpos[3], double drot[9])
+/* The pose the last evaluation linearized at: the link angles theta + q* (a compliant gear's
+ * link side sags under gravity) and the deflections q* (zero without gravity). */
+static void linearization_pose(const flex_arm *arm, const flex_ws *ws, const int *kind,
+                               const double *theta, double *th_eff, double *q)
 {
-    int nj = flex_arm_njoints(arm);
+    const double *qs = NULL;
+    CHECK_TRUE(flex_static_deflection(ws, &qs) == FLEX_OK);
+    memcpy(th_eff, theta, sizeof(double) * (size_t)flex_arm_njoints(arm));
+    for (int i = 0; i < flex_arm_ncoords(arm); i++) {
+        q[i] = qs[i];
+        if (kind[i] > 0)
+            th_eff[kind[i] - 1] += qs[i];
+    }
+}
+
+/* Central differences of the pose along coordinate i (a joint angle or a deflection) about the
+ * pose (theta, q0). */
+static void pose_difference(const flex_arm *arm, const int *kind, const double *theta,
+                            const double *q0, int i, int b, double dpos[3], double drot[9])
+{
+    int nj = flex_arm_njoints(arm), n = flex_arm_ncoords(arm);
     double pp[3], rp[9], pm[3], rm[9], h;
     if (kind[i] > 0) {
         double tp[FLEX_MAX_JOINTS], tm[FLEX_MAX_JOINTS];
@@ -1127,14 +1151,15 @@ static void pose_difference(const flex_arm *arm, const int *kind, const double *
         memcpy(tm, theta, sizeof(double) * (size_t)nj);
         tp[kind[i] - 1] += h;
         tm[kind[i] - 1] -= h;
-        POSE(arm, tp, NULL, b, pp, rp);
-        POSE(arm, tm, NULL, b, pm, rm);
+        POSE(arm, tp, q0, b, pp, rp);
+        POSE(arm, tm, q0, b, pm, rm);
     } else {
-        double q[NMAX] = {0};
+        double q[NMAX];
+        memcpy(q, q0, sizeof(double) * (size_t)n);
         h = 1e-6;
-        q[i] = h;
+        q[i] = q0[i] + h;
         POSE(arm, theta, q, b, pp, rp);
-        q[i] = -h;
+        q[i] = q0[i] - h;
         POSE(arm, theta, q, b, pm, rm);
     }
     for (int a = 0; a < 3; a++)
@@ -1148,13 +1173,16 @@ static void check_jacobians(const flex_arm *arm, flex_ws *ws, const double *thet
     int n = flex_arm_ncoords(arm), kind[NMAX];
     classify_coords(arm, kind);
     EVAL(ws, theta, 0);
+    /* under gravity the Jacobians are those of the sagged pose */
+    double th_eff[FLEX_MAX_JOINTS], q0[NMAX];
+    linearization_pose(arm, ws, kind, theta, th_eff, q0);
     char base_ctx[sizeof g_ctx];
     memcpy(base_ctx, g_ctx, sizeof g_ctx);
     for (int b = 0; b < flex_arm_nbodies(arm); b++) {
         double jv[3 * NMAX], jw[3 * NMAX], p0[3], r0[9];
         flex_status st = flex_body_jacobian(ws, b, jv, jw);
         CHECK_STATUS(FLEX_OK, st, flex_ws_errmsg(ws));
-        POSE(arm, theta, NULL, b, p0, r0);
+        POSE(arm, th_eff, q0, b, p0, r0);
         for (int i = 0; i < n; i++) {
             set_ctx("%s, body %s, coordinate %s", base_ctx, flex_arm_body_name(arm, b),
                     flex_arm_coord_name(arm, i));
@@ -1166,7 +1194,7 @@ static void check_jacobians(const flex_arm *arm, flex_ws *ws, const double *thet
                 continue;
             }
             double dp[3], dr[9], s[9];
-            pose_difference(arm, kind, theta, i, b, dp, dr);
+            pose_difference(arm, kind, th_eff, q0, i, b, dp, dr);
             for (int a = 0; a < 3; a++)
                 CHECK_ABS(dp[a], jv[a + 3 * i], 1e-7 * (1.0 + fabs(dp[a])));
             /* [w]x = dR/dq R^T */
@@ -1220,10 +1248,14 @@ typedef struct {
 static void check_mass_from_jacobians(const flex_arm *arm, flex_ws *ws, const double *rotor,
                                       const body_inertia *bodies, int nb, const double *theta)
 {
-    int n = flex_arm_ncoords(arm);
+    int n = flex_arm_ncoords(arm), kind[NMAX];
     double m[NMAX * NMAX] = {0};
     EVAL(ws, theta, 0);
     CHECK_INT(nb, flex_arm_nbodies(arm));
+    /* under gravity M is that of the sagged pose */
+    double th_eff[FLEX_MAX_JOINTS], q0[NMAX];
+    classify_coords(arm, kind);
+    linearization_pose(arm, ws, kind, theta, th_eff, q0);
     for (int j = 1; j <= flex_arm_njoints(arm); j++) {
         int c = flex_arm_joint_input(arm, j);
         m[c + n * c] += rotor[j - 1];
@@ -1234,7 +1266,7 @@ static void check_mass_from_jacobians(const flex_arm *arm, flex_ws *ws, const do
         double jv[3 * NMAX], jw[3 * NMAX], pos[3], rot[9], ib[9];
         flex_status st = flex_body_jacobian(ws, b, jv, jw);
         CHECK_STATUS(FLEX_OK, st, flex_ws_errmsg(ws));
-        POSE(arm, theta, NULL, b, pos, rot);
+        POSE(arm, th_eff, q0, b, pos, rot);
         double d[3] = {bodies[k].ixx, bodies[k].iyy, bodies[k].izz};
         for (int r = 0; r < 3; r++)
             for (int c = 0; c < 3; c++) {
@@ -1694,6 +1726,21 @@ static const bad_text bad_texts[] = {
     {HEAD "param a 2\n" TAIL_OK, 4, FLEX_ESYNTAX, FLEX_EVALUE},
     {HEAD "joint t axis=z\nrotate axis=y\nbody b mass=1\n", 5, FLEX_ESYNTAX, FLEX_ESYNTAX},
     {HEAD "joint t axis=z inertia=1\nbody b mass=1 iyy=-0.5\n", 5, FLEX_EVALUE, FLEX_EVALUE},
+    /* a link's stiffness in neither or in both forms; the traps of an omitted stiffness, an
+     * unused parameter and a rotor name that is taken */
+    {HEAD "joint t axis=z inertia=1\nflex f length=1 kb=1\nbody b mass=1\n", 5, FLEX_ESYNTAX, FLEX_ESYNTAX},
+    {HEAD "joint t axis=z inertia=1\nflex f length=1 kby=1 kt=1\nbody b mass=1\n", 5, FLEX_ESYNTAX, FLEX_ESYNTAX},
+    {HEAD "joint t axis=z inertia=1\nflex f length=1 kb=1 eiy=2 kt=1\nbody b mass=1\n", 5, FLEX_ESYNTAX,
+     FLEX_ESYNTAX},
+    {HEAD "joint t axis=z inertia=1\nflex f length=1 ei=1 gj=1 kt=1\nbody b mass=1\n", 5, FLEX_ESYNTAX,
+     FLEX_ESYNTAX},
+    {HEAD "joint t axis=z inertia=1\nflex f length=1e-30 ei=1 gj=1\nbody b mass=1\n", 5, FLEX_EVALUE,
+     FLEX_EVALUE},
+    {HEAD TAIL_OK, 3, FLEX_ESYNTAX, FLEX_ESYNTAX},
+    {HEAD "joint j_rotor axis=z inertia=a\njoint j axis=y gear=5\nbody b mass=1\n", 5, FLEX_ESYNTAX,
+     FLEX_ESYNTAX},
+    {HEAD "joint t axis=z inertia=a\nbody b mass=inf\n", 5, FLEX_EVALUE, FLEX_EVALUE},
+    {HEAD "joint t axis=z inertia=a gear=-inf\nbody b mass=1\n", 4, FLEX_ESYNTAX, FLEX_ESYNTAX},
 };
 
 static void check_bad_text(const char *text, int line, flex_status st1, flex_status st2)
@@ -1761,6 +1808,41 @@ static void test_bad_descriptions(void **state)
     flex_status st = flex_arm_read(arm, longer, strlen(TAIL_OK), "cut.arm");
     CHECK_STATUS(FLEX_OK, st, flex_arm_errmsg(arm));
     flex_arm_free(arm);
+}
+
+/* A link's stiffness as a tip stiffness (kb = E I / L^3, kt = G J / L) or physically (ei, gj,
+ * rescaled by the length): the same arm at every length. */
+static void test_link_stiffness_forms(void **state)
+{
+    (void)state;
+    static const char physical[] =
+        "param L 1\nparam EI 1\nparam GJ 1\n"
+        "joint th1 axis=z inertia=0.2\nflex a length=L ei=EI gj=GJ\nbody tip mass=0.7 ixx=0.01 iyy=0.02 izz=0.03\n";
+    static const char tip_form[] =
+        "param L 1\nparam kb 1\nparam kt 1\n"
+        "joint th1 axis=z inertia=0.2\nflex a length=L kb=kb kt=kt\nbody tip mass=0.7 ixx=0.01 iyy=0.02 izz=0.03\n";
+    static const struct { double L, ei, gj; } cases[] = {{1, 1, 1}, {2.5, 3, 0.4}, {0.3, 0.02, 0.7}};
+    flex_arm *a = ARM_FROM_TEXT(physical), *b = ARM_FROM_TEXT(tip_form);
+    flex_ws *wa = WS_NEW(a), *wb = WS_NEW(b);
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        double L = cases[c].L, th = 0.3;
+        set_ctx("L=%g ei=%g gj=%g", L, cases[c].ei, cases[c].gj);
+        SET_PARAM(a, "L", L);
+        SET_PARAM(a, "EI", cases[c].ei);
+        SET_PARAM(a, "GJ", cases[c].gj);
+        SET_PARAM(b, "L", L);
+        SET_PARAM(b, "kb", cases[c].ei / (L * L * L));
+        SET_PARAM(b, "kt", cases[c].gj / L);
+        EVAL(wa, &th, 0);
+        EVAL(wb, &th, 0);
+        mode_list ref;
+        take_modes(wb, &ref);
+        CHECK_SAME_MODES(wa, &ref, 1e-13);
+    }
+    flex_ws_free(wa);
+    flex_ws_free(wb);
+    flex_arm_free(a);
+    flex_arm_free(b);
 }
 
 static void test_bad_indices_and_locks(void **state)
@@ -1914,6 +1996,7 @@ int main(void)
         cmocka_unit_test(test_static_compliance),
         cmocka_unit_test(test_bad_params),
         cmocka_unit_test(test_bad_descriptions),
+        cmocka_unit_test(test_link_stiffness_forms),
         cmocka_unit_test(test_bad_indices_and_locks),
         cmocka_unit_test(test_eigen_sensitivity_fd),
         cmocka_unit_test(test_assignment),

@@ -1,13 +1,13 @@
 /* fuzz_cli.c: every flexid command on arguments from the input. The input's lines are the
  * command and its arguments, up to a line "%%"; what follows is the content of a file that
  * the arguments name as @file.EXT (the extension picks the reader: .csv, .fit, .arm). The
- * arguments @arm, @inertia, @peaks, @configs, @sweep, @spec and @params name small good files
- * (files[] below, made once per process, several by the commands themselves).
+ * arguments @arm, @inertia, @peaks, @configs, @sweep, @spec, @params and @campaign name
+ * small good files (files[] below, made once per process, several by the commands).
  *
  * Besides crashes and sanitizer reports, a finding is: an exit status other than 0, 1 or 2;
- * NaN or infinity on stdout or in a file it wrote (pictures aside); data on stdout with exit
- * status 2 (bad input prints nothing). A finding's report goes to stderr, which libFuzzer's
- * -close_fd_mask hides: replay the input (build/replay_cli FILE) to read it.
+ * NaN or infinity on stdout or in a file it wrote (pictures and `#` comments aside); data on
+ * stdout with exit status 2 (bad input prints nothing). A finding's report goes to stderr,
+ * which libFuzzer's -close_fd_mask hides: replay the input (build/replay_cli FILE) to read it.
  * The work per input is bounded: the slow commands get small defaults that come before the
  * input's own arguments (a later option wins), and an input whose size option (starts, steps,
  * grid points...) is beyond its cap is skipped. No argument may hold a '/', so whatever a
@@ -81,6 +81,9 @@ static const struct {
     { "sweep", "sweep.csv", NULL, "simulate --sweep --at 0,60,60 --input tau1 --output tip.at --points 80 --noise 0.01 --out sweep.csv" },
     { "spec", "spec.fit", "data peaks.csv\nfree k,m\nstarts 2\nseed 3\n", NULL },
     { "params", "params.csv", NULL, "fit @peaks --free k,m --starts 1 --quiet --params-out params.csv" },
+    { "campaign", "campaign.csv",
+      "test,sweep,theta1_deg,theta2_deg,theta3_deg,lock,input,output,unit,exclude\n"
+      "t1,sweep.csv,0,60,60,,tau1,tip.at,norm,\nt2,sweep.csv,0,60,60,2,tau1,tip.at,norm,5-6\n", NULL },
 };
 enum { NFILES = sizeof files / sizeof files[0] };
 
@@ -128,15 +131,19 @@ static void clean_work_dir(char *bad, size_t badlen)
     closedir(d);
 }
 
-/* NaN or infinity as a token of the text (a word of letters, any case, any sign). */
+/* NaN or infinity as a token (a word of letters, any case, any sign) on a line that is not a
+ * `#` comment: provenance comments echo the inputs, and an arm may say inf (a rigid gear). */
 static int nonfinite_token(const char *s)
 {
+    int comment = s[0] == '#';
     for (const char *p = s; *p;) {
+        if (*p == '\n') { comment = p[1] == '#'; p++; continue; }
         if (!isalpha((unsigned char)*p)) { p++; continue; }
         const char *q = p;
         while (isalpha((unsigned char)*q)) q++;
         size_t n = (size_t)(q - p);
-        if ((n == 3 && (!strncasecmp(p, "nan", 3) || !strncasecmp(p, "inf", 3))) || (n == 8 && !strncasecmp(p, "infinity", 8)))
+        if (!comment && ((n == 3 && (!strncasecmp(p, "nan", 3) || !strncasecmp(p, "inf", 3)))
+                         || (n == 8 && !strncasecmp(p, "infinity", 8))))
             return 1;
         p = q;
     }
