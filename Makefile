@@ -79,7 +79,8 @@ CLI_OBJ     := $(CLI_SRC:%.c=$(BUILD)/%.o)
 SONAME      := libflexid.so.$(SOVERSION)
 FUZZ_TARGETS := arm peaks sweep spec cli
 UNIT_TESTS  := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce \
-               $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads $(BUILD)/test_gravity
+               $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads $(BUILD)/test_gravity \
+               $(BUILD)/test_formats
 CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli $(BUILD)/test_hardening_cli
 # statistical checks that run hundreds of fits: too slow under valgrind, so not in memcheck
 TRUST_TESTS := $(BUILD)/test_trust
@@ -164,7 +165,7 @@ UNIT_LINK = $(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) $(LIB_DEPS)
 $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce $(BUILD)/test_ident \
 $(BUILD)/test_threads $(BUILD)/test_gravity: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
-$(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/libflexid.a
+$(BUILD)/test_csvread $(BUILD)/test_formats: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
 # black-box tests of the command line: they run $(BUILD)/flexid and link nothing of ours but
 # the test harness

@@ -1,5 +1,5 @@
 /* test_csvread.c: the CSV row reader: line numbers, comments, BOM, CRLF, quoting, and the
- * refusals (unterminated quote, NUL bytes, oversized fields). */
+ * refusals (unterminated quote, NUL bytes, oversized fields, an open field while it grows). */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -95,6 +95,50 @@ static void test_refusals(void **state)
     free(longline);
 }
 
+/* Issue 12 row 9: a quoted field that spans many lines is measured while it grows, so it is
+ * refused at the field limit however far away its closing quote is, or if it never comes. */
+static void test_open_field_limited_while_reading(void **state)
+{
+    (void)state;
+    enum { LINES = 600, WIDTH = 1000 };   /* 600 kB in one field: beyond the 64 KiB limit */
+    size_t cap = 64 + (size_t)LINES * (WIDTH + 1);
+    char *text = malloc(cap);
+    assert_non_null(text);
+    for (int closed = 0; closed < 2; closed++) {
+        size_t n = (size_t)snprintf(text, cap, "a,b\n1,\"");
+        for (int i = 0; i < LINES; i++) {
+            memset(text + n, 'x', WIDTH);
+            n += WIDTH;
+            text[n++] = '\n';
+        }
+        if (closed) text[n++] = '"';
+        /* never closed: read after it closes, this was "unterminated quoted field"; closed
+         * after 600 lines: it was refused only once the whole field had been held */
+        csvr *r = open_text(text, n);
+        assert_int_equal(csvr_next(r), 1);
+        assert_int_equal(csvr_next(r), -1);
+        if (!strstr(csvr_error(r), ":2: field longer than"))
+            fail_msg("closed %d: got \"%s\", want the field limit at line 2", closed, csvr_error(r));
+        close_text(r);
+    }
+    /* a quoted field just under the limit across lines is a field like any other */
+    size_t n = (size_t)snprintf(text, cap, "a,b\n1,\"");
+    for (int i = 0; i < 60; i++) {
+        memset(text + n, 'y', WIDTH);
+        n += WIDTH;
+        text[n++] = '\n';
+    }
+    n += (size_t)snprintf(text + n, cap - n, "\"\n2,3\n");
+    csvr *r = open_text(text, n);
+    assert_int_equal(csvr_next(r), 1);
+    assert_int_equal(csvr_next(r), 1);
+    assert_int_equal(strlen(csvr_field(r, 1)), 60 * (WIDTH + 1));
+    assert_int_equal(csvr_next(r), 1);
+    assert_string_equal(csvr_field(r, 0), "2");
+    close_text(r);
+    free(text);
+}
+
 static void test_missing_file(void **state)
 {
     (void)state;
@@ -108,6 +152,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_rows_and_lines),
         cmocka_unit_test(test_refusals),
+        cmocka_unit_test(test_open_field_limited_while_reading),
         cmocka_unit_test(test_missing_file),
     };
     return cmocka_run_group_tests_name("csvread", tests, NULL, NULL);

@@ -3,7 +3,7 @@
  * the losses and their derivatives, the objective's analytic gradient against central finite
  * differences (stiffness, mass, inertia and omega with data in Hz), the unit conversions, a
  * noise-free recovery of known parameters from data the model made, determinism across
- * threads, and a cancelled search. */
+ * threads, a cancelled search, and the limits of values and settings. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -362,6 +362,57 @@ static void test_bad_settings(void **state)
     end_test();
 }
 
+/* Issue 12 rows 4 and 11: measured values within 1e50 in their unit and in model units at the
+ * smallest omega a fit may try (refused before any search, naming the source and line), and
+ * the one starts limit of the library. */
+static void test_value_limits(void **state)
+{
+    (void)state;
+    flex_arm *arm = reference();
+    ident_data *d = ident_data_new(3);
+    assert_non_null(d);
+    static const double deg[3] = { 0, 60, 60 };
+    int ci;
+    set_ctx("limits of a peak");
+    EXPECT(ident_data_set_source(d, "lab.csv", "") == IDENT_OK, "source");
+    EXPECT(ident_data_add_config(d, "a", deg, 0, 2, &ci) == IDENT_OK, "config");
+    ident_peak p = { 1e50, IDENT_UNIT_NORM, 0, 't', 0, 2 };
+    EXPECT(ident_data_add_peak(d, ci, &p) == IDENT_OK, "a peak at 1e50, the limit");
+    p.freq = 1.0000001e50;
+    EXPECT(ident_data_add_peak(d, ci, &p) == IDENT_EVALUE, "a peak beyond 1e50");
+    p = (ident_peak){ 3, IDENT_UNIT_NORM, 1e51, 't', 0, 3 };
+    EXPECT(ident_data_add_peak(d, ci, &p) == IDENT_EVALUE, "a sigma beyond 1e50");
+    /* 1e45 Hz: 8.2e44 model units at omega 7.631, 6.3e55 at omega 1e-10 */
+    p = (ident_peak){ 1e45, IDENT_UNIT_HZ, 0, 't', 0, 7 };
+    EXPECT(ident_data_add_peak(d, ci, &p) == IDENT_OK, "1e45 Hz");
+    ident_fit *f = ident_fit_new(arm, d);
+    EXPECT(f && ident_fit_add_free(f, "k") == IDENT_OK && ident_fit_add_free(f, "omega") == IDENT_OK, "free k, omega");
+    ident_fit_set_starts(f, 1);
+    ident_fit_set_maxeval(f, 20);
+    EXPECT(ident_fit_evaluate(f) == IDENT_OK, "evaluated at omega 7.631: %s", ident_fit_errmsg(f));
+    EXPECT(ident_fit_set_bounds(f, "omega", 1e-10, 10) == IDENT_OK, "omega down to 1e-10");
+    EXPECT(ident_fit_run(f) == IDENT_EVALUE, "a fit that may take omega to 1e-10");
+    EXPECT(strstr(ident_fit_errmsg(f), "lab.csv:7: ") == ident_fit_errmsg(f), "the message: %s", ident_fit_errmsg(f));
+    EXPECT(ident_fit_set_bounds(f, "omega", 1, 10) == IDENT_OK && ident_fit_run(f) == IDENT_OK,
+           "omega from 1: %s", ident_fit_errmsg(f));
+    ident_fit_free(f);
+    char msg[IDENT_ERRLEN] = "";
+    EXPECT(flex_arm_set(arm, "omega", 1e-10) == FLEX_OK, "omega 1e-10");
+    EXPECT(ident_residuals(arm, d, NULL, NULL, msg) == IDENT_EVALUE && strstr(msg, "lab.csv:7: "),
+           "residuals at omega 1e-10: %s", msg);
+    /* one starts limit */
+    f = ident_fit_new(arm, d);
+    set_ctx("limits of the settings");
+    EXPECT(ident_fit_set_starts(f, IDENT_MAX_STARTS) == IDENT_OK, "IDENT_MAX_STARTS starts");
+    EXPECT(ident_fit_set_starts(f, IDENT_MAX_STARTS + 1) == IDENT_EVALUE, "one start more");
+    EXPECT(ident_fit_set_maxeval(f, IDENT_MAX_MAXEVAL) == IDENT_OK, "IDENT_MAX_MAXEVAL evaluations");
+    EXPECT(ident_fit_set_maxeval(f, IDENT_MAX_MAXEVAL + 1) == IDENT_EVALUE, "one evaluation more");
+    ident_fit_free(f);
+    ident_data_free(d);
+    flex_arm_free(arm);
+    end_test();
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -373,6 +424,7 @@ int main(void)
         cmocka_unit_test(test_recovery),
         cmocka_unit_test(test_threads_and_cancel),
         cmocka_unit_test(test_bad_settings),
+        cmocka_unit_test(test_value_limits),
     };
     return cmocka_run_group_tests_name("ident", tests, NULL, NULL);
 }

@@ -29,6 +29,7 @@
  *  - compliant_gear: two inertias on a spring, w^2 = KG (1/J + 1/(m r^2)).
  *  - static_compliance: tip compliance J_d K_dd^-1 J_d^T against beam theory (8/3 straight).
  *  - bad_params, bad_descriptions, bad_indices_and_locks: status codes and "source:LINE:".
+ *  - set_values_whole: a parameter vector set and checked as a whole, a refused one ignored.
  * A failed comparison prints file:line, the context and both values. */
 #include <stdarg.h>
 #include <stddef.h>
@@ -1644,6 +1645,37 @@ static void test_static_compliance(void **state)
 
 /* ---------------------------------------------------------------- bad input */
 
+/* Issue 12 rows 1 and 2: values that only together make a physical arm. A tip inertia
+ * (ixx ja, iyy izz jb, ixy jc) is positive semi-definite when ja jb >= jc^2: from ja = 0.02,
+ * jb = 0.04, jc = 0.01, the vector (jc 0.03, ja 0.05) is physical, its first entry alone is
+ * not. flex_arm_set_values takes it whole, and a refused vector leaves every value as it was,
+ * so what an evaluation sees never depends on the point refused before it. */
+static void test_set_values_whole(void **state)
+{
+    (void)state;
+    flex_arm *arm = ARM_FROM_TEXT("param ja 0.02\nparam jb 0.04\nparam jc 0.01\n"
+                                  "joint t axis=z inertia=1\nbody b mass=1 ixx=ja iyy=jb izz=jb ixy=jc\n");
+    int idx[2] = {flex_arm_param_index(arm, "jc"), flex_arm_param_index(arm, "ja")};
+    double both[2] = {0.03, 0.05}, bad[2] = {0.03, 0.001};
+    set_ctx("jc alone");
+    CHECK_STATUS(FLEX_EVALUE, flex_arm_set_values(arm, 1, idx, both), flex_arm_errmsg(arm));
+    CHECK_ABS(0.01, GET_PARAM(arm, "jc"), 0);
+    set_ctx("jc and ja together, in the order that passes through a non-physical arm");
+    CHECK_STATUS(FLEX_OK, flex_arm_set_values(arm, 2, idx, both), flex_arm_errmsg(arm));
+    CHECK_ABS(0.03, GET_PARAM(arm, "jc"), 0);
+    CHECK_ABS(0.05, GET_PARAM(arm, "ja"), 0);
+    set_ctx("a refused vector changes nothing");
+    CHECK_STATUS(FLEX_EVALUE, flex_arm_set_values(arm, 2, idx, bad), flex_arm_errmsg(arm));
+    CHECK_ABS(0.03, GET_PARAM(arm, "jc"), 0);
+    CHECK_ABS(0.05, GET_PARAM(arm, "ja"), 0);
+    set_ctx("the same name twice: the later value");
+    int twice[2] = {idx[1], idx[1]};
+    double values[2] = {0.9, 0.06};
+    CHECK_STATUS(FLEX_OK, flex_arm_set_values(arm, 2, twice, values), flex_arm_errmsg(arm));
+    CHECK_ABS(0.06, GET_PARAM(arm, "ja"), 0);
+    flex_arm_free(arm);
+}
+
 static void test_bad_params(void **state)
 {
     (void)state;
@@ -1995,6 +2027,7 @@ int main(void)
         cmocka_unit_test(test_compliant_gear),
         cmocka_unit_test(test_static_compliance),
         cmocka_unit_test(test_bad_params),
+        cmocka_unit_test(test_set_values_whole),
         cmocka_unit_test(test_bad_descriptions),
         cmocka_unit_test(test_link_stiffness_forms),
         cmocka_unit_test(test_bad_indices_and_locks),
