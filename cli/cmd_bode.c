@@ -18,10 +18,11 @@ static const char bode_usage[] =
     "\n"
     "Receptance from a joint torque to outputs, by modal superposition with modal damping Z\n"
     "(default 0.01) on a logarithmic grid (default: a tenth of the lowest to twice the highest\n"
-    "flexible frequency, 1000 points; --from/--to in --unit). Outputs: coordinates (th1 th2 th3\n"
-    "vy2 vz2 phx2 phy2 phz2 vy3 vz3 phx3 phy3 phz3 for the reference arm, condensed ones\n"
-    "included) and body motions BODY.t BODY.r BODY.x BODY.y BODY.z (displacement: tangential,\n"
-    "radial, base axes) and BODY.at BODY.ar ... (accelerations), e.g. elbow.at, tip.at.\n"
+    "flexible frequency, 1000 points; --from/--to in --unit, within 1e-100 to 1e100 model\n"
+    "units). Outputs: coordinates (th1 th2 th3 vy2 vz2 phx2 phy2 phz2 vy3 vz3 phx3 phy3 phz3\n"
+    "for the reference arm, condensed ones included) and body motions BODY.t BODY.r BODY.x\n"
+    "BODY.y BODY.z (displacement: tangential, radial, base axes) and BODY.at BODY.ar ...\n"
+    "(accelerations), e.g. elbow.at, tip.at.\n"
     "CSV columns: freq,magnitude_db,phase_deg (and output, when several are given).\n"
     "--measured overlays a sweep (CSV freq,magnitude[,phase_deg], same unit) on the plot.\n";
 

@@ -19,6 +19,7 @@ static const char map_usage[] =
     "joints from --at, default 0): the lowest flexible mode (default), the K-th flexible mode\n"
     "(--mode K), counted within --family if given, or the mode with track ID (--track; ids as\n"
     "`flexid sweep` gives them at the grid's first point, followed by shape across the grid).\n"
+    "FROM and TO are different angles of at most 1e9 degrees, N from 2 to 2000.\n"
     "CSV columns: theta2_deg,theta3_deg,freq (empty where the mode does not exist).\n";
 
 enum { OPT_TH2 = 2600, OPT_TH3, OPT_MODE, OPT_TRACK, OPT_FAMILY, OPT_PLOT };

@@ -199,7 +199,9 @@ typedef struct {
 } ident_summary;
 
 /* Residuals of every peak (res[npeaks], may be NULL) with the arm's current parameters, default
- * loss and unpaired cost. IDENT_EMODEL with a message when the model fails somewhere. */
+ * loss and unpaired cost. IDENT_EMODEL with a message when the model fails somewhere;
+ * IDENT_EVALUE ("SOURCE:LINE: ...") for a peak beyond IDENT_FREQ_MAX in model units at the
+ * arm's omega. */
 ident_status ident_residuals(const flex_arm *arm, const ident_data *d, ident_residual *res,
                              ident_summary *sum, char *msg);
 
@@ -275,7 +277,10 @@ int ident_algorithm_known(const char *name);
  * methods). IDENT_EVALUE when the values make no physical arm. */
 ident_status ident_fit_cost(ident_fit *f, const double *values, double *cost, double *grad);
 
-/* Run: the same settings and seed give the same answer whatever the threads. */
+/* Run: the same settings and seed give the same answer whatever the threads. Before any
+ * search, IDENT_EVALUE ("SOURCE:LINE: ...") for a peak that would be beyond IDENT_FREQ_MAX in
+ * model units at the smallest omega the fit may try (its lower bound when omega is free);
+ * ident_fit_evaluate and ident_fit_cost check the same. */
 ident_status ident_fit_run(ident_fit *f);
 /* No search: the results (residuals, statistics, diagnosis) at the initial values, as a run
  * would give them there (0 starts): to judge or predict with a calibration made elsewhere. */
