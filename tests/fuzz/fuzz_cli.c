@@ -5,9 +5,9 @@
  * small good files (files[] below, made once per process, several by the commands).
  *
  * Besides crashes and sanitizer reports, a finding is: an exit status other than 0, 1 or 2;
- * NaN or infinity on stdout or in a file it wrote (pictures and `#` comments aside); data on
- * stdout with exit status 2 (bad input prints nothing). A finding's report goes to stderr,
- * which libFuzzer's -close_fd_mask hides: replay the input (build/replay_cli FILE) to read it.
+ * NaN or infinity on stdout or in a file it wrote (pictures, arms and `#` comments aside);
+ * data on stdout with exit status 2 (bad input prints nothing). A finding's report goes to
+ * stderr, which libFuzzer's -close_fd_mask hides: replay the input (build/replay_cli FILE).
  * The work per input is bounded: the slow commands get small defaults that come before the
  * input's own arguments (a later option wins), and an input whose size option (starts, steps,
  * grid points...) is beyond its cap is skipped. No argument may hold a '/', so whatever a
@@ -117,8 +117,10 @@ static void clean_work_dir(char *bad, size_t badlen)
         if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
         snprintf(path, sizeof path, "%s/%s", work_dir, e->d_name);
         size_t n = strlen(e->d_name);
-        int picture = n > 4 && (!strcmp(e->d_name + n - 4, ".png") || !strcmp(e->d_name + n - 4, ".svg"));
-        FILE *fp = picture || bad[0] ? NULL : fopen(path, "rb");
+        /* pictures are no text, and an arm description may say inf (a rigid gear) */
+        int skip = n > 4 && (!strcmp(e->d_name + n - 4, ".png") || !strcmp(e->d_name + n - 4, ".svg")
+                             || !strcmp(e->d_name + n - 4, ".arm"));
+        FILE *fp = skip || bad[0] ? NULL : fopen(path, "rb");
         if (fp) {
             static char text[1 << 20];
             size_t got = fread(text, 1, sizeof text - 1, fp);
