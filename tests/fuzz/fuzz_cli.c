@@ -105,6 +105,15 @@ static void write_text(const char *path, const char *text, size_t len)
 
 static int nonfinite_token(const char *s);
 
+/* A written arm description (--arm-out) may say inf: a rigid gear. It is one if it reads back. */
+static int is_arm(const char *text, size_t len)
+{
+    flex_arm *arm = flex_arm_new();
+    int ok = arm && flex_arm_read(arm, text, len, "written.arm") == FLEX_OK;
+    flex_arm_free(arm);
+    return ok;
+}
+
 /* Empty the working directory, so that what a command wrote cannot reach the next input; the
  * name of a written file (not a picture) with NaN or infinity in it into bad (or ""). */
 static void clean_work_dir(char *bad, size_t badlen)
@@ -117,16 +126,15 @@ static void clean_work_dir(char *bad, size_t badlen)
         if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
         snprintf(path, sizeof path, "%s/%s", work_dir, e->d_name);
         size_t n = strlen(e->d_name);
-        /* pictures are no text, and an arm description may say inf (a rigid gear) */
-        int skip = n > 4 && (!strcmp(e->d_name + n - 4, ".png") || !strcmp(e->d_name + n - 4, ".svg")
-                             || !strcmp(e->d_name + n - 4, ".arm"));
-        FILE *fp = skip || bad[0] ? NULL : fopen(path, "rb");
+        int picture = n > 4 && (!strcmp(e->d_name + n - 4, ".png") || !strcmp(e->d_name + n - 4, ".svg"));
+        FILE *fp = picture || bad[0] ? NULL : fopen(path, "rb");
         if (fp) {
             static char text[1 << 20];
             size_t got = fread(text, 1, sizeof text - 1, fp);
             text[got] = '\0';
             fclose(fp);
-            if (memchr(text, '\0', got) == NULL && nonfinite_token(text)) snprintf(bad, badlen, "%s", e->d_name);
+            if (memchr(text, '\0', got) == NULL && nonfinite_token(text) && !is_arm(text, got))
+                snprintf(bad, badlen, "%s", e->d_name);
         }
         unlink(path);
     }
@@ -382,7 +390,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     char *out_text, *err_text, bad_file[256];
     int rc = run_captured(c, argc, argv, &out_text, &err_text);
     clean_work_dir(bad_file, sizeof bad_file);
+    int help = !strncmp(out_text, "usage: ", 7);
     const char *finding = rc < 0 || rc > 2                   ? "an exit status other than 0, 1, 2"
+                          : help                               ? NULL   /* a usage text may say gear=inf */
                           : nonfinite_token(out_text)          ? "NaN or infinity on stdout"
                           : bad_file[0]                        ? "NaN or infinity in a file it wrote"
                           : rc == 2 && data_lines(out_text) > 1 ? "data on stdout with exit status 2"
