@@ -30,7 +30,7 @@ static int check_output(const campaign *c, const fio_test *t, const flex_arm *ar
     return EXIT_OK;
 }
 
-int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, double prominence)
+int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, double prominence, cli_outs *outs)
 {
     memset(c, 0, sizeof *c);
     snprintf(c->manifest, sizeof c->manifest, "%s", strcmp(manifest, "-") ? manifest : "<stdin>");
@@ -48,7 +48,14 @@ int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, double
         const fio_test *t = &c->tests[i];
         if ((rc = check_output(c, t, arm, ws))) goto done;
         rc = EXIT_USAGE;
-        if (fio_read_sweep(t->sweep, t->has_unit ? t->unit : IDENT_UNIT_NORM, &c->sweeps[i], err)) {
+        char what[IDENT_IDLEN + 32];
+        snprintf(what, sizeof what, "the sweep of test %s", t->id);
+        if (outs && cli_outs_input(outs, what, t->sweep)) goto done;
+        /* the header's unit, else the manifest's; neither is refused, never guessed */
+        fio_sweep_opts so = fio_sweep_opts_default();
+        so.has_unit = t->has_unit;
+        so.unit = t->unit;
+        if (fio_read_sweep_opts(t->sweep, &so, &c->sweeps[i], err)) {
             cli_error("%s:%d: test %s: %s", c->manifest, t->line, t->id, err);
             goto done;
         }

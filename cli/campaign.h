@@ -6,6 +6,7 @@
 #define CLI_CAMPAIGN_H
 
 #include "cli.h"
+#include "output.h"
 
 /* What the peak finder said of each peak beyond its frequency (indexed by data peak). */
 typedef struct {
@@ -24,9 +25,11 @@ typedef struct {
 } campaign;
 
 /* Reads the manifest and every sweep, finds the peaks (prominence in dB) and builds the data;
- * checks each test's output name against the arm. EXIT_OK, or EXIT_USAGE after a message
- * naming the file and line. */
-int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, double prominence);
+ * checks each test's output name against the arm. A sweep whose header gives no frequency unit
+ * is in the manifest's unit column; with neither it is refused. outs (may be NULL): the
+ * command's opened output set, which each sweep is checked against before it is read (no
+ * output may be a sweep). EXIT_OK, or EXIT_USAGE after a message naming the file and line. */
+int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, double prominence, cli_outs *outs);
 void campaign_free(campaign *c);   /* NULL-safe, also after a failed load */
 
 #endif

@@ -24,7 +24,8 @@ static const char bode_usage[] =
     "BODY.y BODY.z (displacement: tangential, radial, base axes) and BODY.at BODY.ar ...\n"
     "(accelerations), e.g. elbow.at, tip.at.\n"
     "CSV columns: freq,magnitude_db,phase_deg (and output, when several are given).\n"
-    "--measured overlays a sweep (CSV freq,magnitude[,phase_deg], same unit) on the plot.\n";
+    "--measured overlays a measured sweep on the plot (any sweep file `flexid peaks` reads; in\n"
+    "--unit unless its header gives the unit).\n";
 
 enum { OPT_INPUT = 2400, OPT_OUTPUT, OPT_ZETA, OPT_FROM, OPT_TO, OPT_POINTS, OPT_PLOT, OPT_MEASURED };
 enum { MAX_OUTPUTS = 8 };
@@ -99,6 +100,11 @@ int cmd_bode(int argc, char **argv)
     flex_ws *ws = flex_ws_new(arm);
     ident_sweep *meas = NULL;
     int jin = 0;
+    cli_outs *outs = cli_outs_new();
+    cli_outs_model_inputs(outs, &o);
+    cli_outs_input(outs, "--measured", measured);
+    cli_out *picture = cli_outs_add(outs, "--plot", plot, CLI_OUT_NAMED);
+    if (cli_outs_open(outs)) goto done;
     if (!ws) { cli_error("out of memory"); goto done; }
     if (cli_parse_angles(o.at, nj, deg, err, sizeof err)) { cli_error("--at %s", err); goto done; }
     if (o.lock && fio_parse_locks(o.lock, nj, &locks, err, sizeof err)) { cli_error("--lock %s", err); goto done; }
@@ -150,7 +156,8 @@ int cmd_bode(int argc, char **argv)
             mp = meas->phase ? malloc((size_t)meas->n * sizeof *mp) : NULL;
             ok = mx && mm && (!meas->phase || mp);
             for (int i = 0; ok && i < meas->n; i++) {
-                mx[i] = meas->freq[i];   /* read in --unit */
+                /* a sweep whose header gives its unit is drawn in --unit like the model */
+                mx[i] = meas->freq[i] / ident_unit_factor(meas->unit, flex_arm_omega(arm)) * unit;
                 mm[i] = to_db(meas->mag[i]);
                 if (mp) mp[i] = meas->phase[i];
             }
@@ -172,7 +179,7 @@ int cmd_bode(int argc, char **argv)
             { title, xl, "magnitude [dB]", 1, 0, nm, ms, 0 },
             { "phase", xl, "phase [deg]", 1, 0, np, ps, 0 },
         };
-        int prc = ok ? plot_panels(plot, 2, panels, err, sizeof err) : (snprintf(err, sizeof err, "out of memory"), -1);
+        int prc = ok ? plot_panels(picture, 2, panels, err, sizeof err) : (snprintf(err, sizeof err, "out of memory"), -1);
         free(fx); free(mdb); free(mx); free(mm); free(mp);
         if (prc) { cli_error("--plot %s", err); goto done; }
     }
@@ -185,8 +192,9 @@ int cmd_bode(int argc, char **argv)
             if (o.csv) printf("%.10g,%.8g,%.6g%s%s\n", w[i] * unit, m, p, nout > 1 ? "," : "", nout > 1 ? names[k] : "");
             else printf("%14.6g %14.4f %12.3f%s%s\n", w[i] * unit, m, p, nout > 1 ? "  " : "", nout > 1 ? names[k] : "");
         }
-    rc = fflush(stdout) == 0 ? EXIT_OK : cli_error("writing the output failed");
+    rc = cli_outs_commit(outs);
 done:
+    cli_outs_free(outs);
     free(w);
     free(mag);
     free(ph);

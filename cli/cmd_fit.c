@@ -68,7 +68,8 @@ static const char fit_usage[] =
     "  --missed-cost C    cost of each such missed mode, as of an unpaired peak (default 0)\n"
     "  --prominence DB    --campaign: peaks at least DB above their surroundings (default 6)\n"
     "  --quiet            no report on stdout (outputs only)\n"
-    "  --params-out F     CSV name,value,stderr,initial,lower,upper,ci_low,ci_high\n"
+    "  --params-out F     CSV name,value,stderr,initial,lower,upper,ci_low,ci_high (`-`:\n"
+    "                     standard output, with --quiet)\n"
     "  --residuals-out F  CSV config,theta*_deg,family,measured,predicted,model_mode,residual_rel,\n"
     "                     mode_label,z,flag,test,sigma (flag: ignored, unpaired or outlier)\n"
     "  --configs-out F    CSV per configuration: config,theta*_deg,lock,peaks,paired_before,\n"
@@ -77,8 +78,10 @@ static const char fit_usage[] =
     "  --plot F.svg|F.png predicted against measured, and the residuals per configuration,\n"
     "                     before and after the fit\n"
     "\n"
-    "Exit status 0 fitted, 1 no finite point found, 2 bad input. Ctrl-C stops the search and\n"
-    "reports the best point found so far.\n";
+    "Outputs are checked before the fit starts and written all or none; none may be an input\n"
+    "(flexid(1), OUTPUT FILES). Exit status 0 fitted, 1 no finite point found, 2 bad input or\n"
+    "a failed write. Ctrl-C stops the search and reports the best point found so far; a\n"
+    "second Ctrl-C ends the process.\n";
 
 enum { OPT_FREE = 2300, OPT_BOUND, OPT_STARTS, OPT_SEED, OPT_ALGO, OPT_THREADS, OPT_MAXEVAL,
        OPT_CV, OPT_QUIET, OPT_PARAMS_OUT, OPT_RESID_OUT, OPT_PLOT, OPT_LOSS, OPT_LOSS_SCALE, OPT_UNPAIRED,
@@ -101,9 +104,11 @@ typedef struct {
 
 static volatile sig_atomic_t interrupted;
 
+/* The first Ctrl-C stops the search (the best point is reported and written); a second one
+ * ends the process, leaving no temporary output behind. */
 static void on_sigint(int sig)
 {
-    (void)sig;
+    if (interrupted) cli_out_fatal_signal(sig);
     interrupted = 1;
 }
 
@@ -307,7 +312,7 @@ static int write_arm(FILE *fp, const ident_fit *f, const ident_data *d, const cl
 }
 
 /* Predicted against measured, and relative residuals by configuration, before and after. */
-static int plot_fit(const char *path, const ident_fit *f, const ident_data *d, const cli_model_opts *m, char *err, size_t errlen)
+static int plot_fit(const cli_out *path, const ident_fit *f, const ident_data *d, const cli_model_opts *m, char *err, size_t errlen)
 {
     int n = ident_data_npeaks(d);
     double omega = flex_arm_omega(ident_fit_arm(f));
@@ -448,12 +453,24 @@ int cmd_fit(int argc, char **argv)
     int rc = EXIT_USAGE;
     ident_data *d = NULL;
     ident_fit *f = NULL;
-    cli_out pout = { 0 }, rout = { 0 }, cout = { 0 }, aout = { 0 };
     campaign camp;
     memset(&camp, 0, sizeof camp);
+    /* every output checked, and none on an input, before any work */
+    cli_outs *outs = cli_outs_new();
+    if (a.campaign) cli_outs_input(outs, "the campaign manifest", a.campaign);
+    else cli_outs_input(outs, spec_given ? "the fit specification" : "the data file", input);
+    if (spec_given) cli_outs_input(outs, "the data file", data_path);
+    cli_outs_model_inputs(outs, &m);
+    cli_outs_stdout(outs, a.quiet ? NULL : "the report");
+    cli_out *pout = cli_outs_add(outs, "--params-out", a.params_out, CLI_OUT_STREAM);
+    cli_out *rout = cli_outs_add(outs, "--residuals-out", a.resid_out, CLI_OUT_STREAM);
+    cli_out *cout = cli_outs_add(outs, "--configs-out", a.configs_out, CLI_OUT_STREAM);
+    cli_out *aout = cli_outs_add(outs, "--arm-out", a.arm_out, CLI_OUT_STREAM);
+    cli_out *plot = cli_outs_add(outs, "--plot", a.plot, CLI_OUT_NAMED);
+    if (cli_outs_open(outs)) goto done;
 
     if (a.campaign) {
-        if ((rc = campaign_load(&camp, a.campaign, arm, a.prominence))) goto done;
+        if ((rc = campaign_load(&camp, a.campaign, arm, a.prominence, outs))) goto done;
         rc = EXIT_USAGE;
         d = camp.data;
         camp.data = NULL;   /* d is freed below */
@@ -510,15 +527,8 @@ int cmd_fit(int argc, char **argv)
     if (progress) ident_fit_set_progress(f, show_progress, NULL);
     ident_fit_set_cancel(f, cancel_requested, NULL);
 
-    /* outputs opened before the work: an unwritable path fails early */
-    if (a.params_out && cli_out_open(&pout, a.params_out, err, sizeof err)) { cli_error("%s", err); goto done; }
-    if (a.resid_out && cli_out_open(&rout, a.resid_out, err, sizeof err)) { cli_error("%s", err); goto done; }
-    if (a.configs_out && cli_out_open(&cout, a.configs_out, err, sizeof err)) { cli_error("%s", err); goto done; }
-    if (a.arm_out && cli_out_open(&aout, a.arm_out, err, sizeof err)) { cli_error("%s", err); goto done; }
-
     struct sigaction sa = { 0 };
-    sa.sa_handler = on_sigint;
-    sa.sa_flags = (int)SA_RESETHAND;   /* a second Ctrl-C ends the process */
+    sa.sa_handler = on_sigint;   /* a second Ctrl-C ends the process (on_sigint) */
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
     ident_status st = a.evaluate ? ident_fit_evaluate(f) : ident_fit_run(f);
@@ -537,22 +547,15 @@ int cmd_fit(int argc, char **argv)
     if (a.cv && ident_fit_cv(f)) cli_error("--cv: %s", ident_fit_errmsg(f));
     if (!a.quiet) fit_print_report(stdout, f, d, &m);
     rc = EXIT_OK;
-    /* the picture first: if it cannot be written, no output file is replaced either */
-    if (a.plot && plot_fit(a.plot, f, d, &m, err, sizeof err)) rc = cli_error("--plot %s", err);
-    if (rc == EXIT_OK && pout.fp) write_params(pout.fp, f);
-    if (rc == EXIT_OK && rout.fp) write_residuals(rout.fp, d, ident_fit_residuals(f, 1), &m, omega);
-    if (rc == EXIT_OK && cout.fp) write_configs(cout.fp, f, d);
-    if (rc == EXIT_OK && aout.fp && write_arm(aout.fp, f, d, &m)) rc = EXIT_USAGE;
-    if (rc == EXIT_OK && pout.fp && cli_out_commit(&pout, err, sizeof err)) rc = cli_error("%s", err);
-    if (rc == EXIT_OK && rout.fp && cli_out_commit(&rout, err, sizeof err)) rc = cli_error("%s", err);
-    if (rc == EXIT_OK && cout.fp && cli_out_commit(&cout, err, sizeof err)) rc = cli_error("%s", err);
-    if (rc == EXIT_OK && aout.fp && cli_out_commit(&aout, err, sizeof err)) rc = cli_error("%s", err);
-    if (fflush(stdout) != 0 && rc == EXIT_OK) rc = cli_error("writing the report failed");
+    if (plot && plot_fit(plot, f, d, &m, err, sizeof err)) rc = cli_error("--plot %s", err);
+    if (pout) write_params(cli_out_fp(pout), f);
+    if (rout) write_residuals(cli_out_fp(rout), d, ident_fit_residuals(f, 1), &m, omega);
+    if (cout) write_configs(cli_out_fp(cout), f, d);
+    if (aout && write_arm(cli_out_fp(aout), f, d, &m)) rc = cli_error("--arm-out %s: the description could not be written", a.arm_out);
+    /* all or nothing: the report flushed, then every output in place */
+    if (rc == EXIT_OK) rc = cli_outs_commit(outs);
 done:
-    cli_out_abort(&pout);   /* no-ops after a commit */
-    cli_out_abort(&rout);
-    cli_out_abort(&cout);
-    cli_out_abort(&aout);
+    cli_outs_free(outs);   /* removes what was not committed */
     campaign_free(&camp);
     ident_fit_free(f);
     ident_data_free(d);

@@ -122,7 +122,8 @@ static void run_cases(const read_case *cases, size_t n)
     }
 }
 
-/* Row 12: a column given twice is refused by every reader, and the spec's statements too. */
+/* Row 12: a column given twice is refused by every reader (never the first one taken), and
+ * the spec's statements too. */
 static void test_repeated_columns_and_statements(void **state)
 {
     (void)state;
@@ -131,7 +132,9 @@ static void test_repeated_columns_and_statements(void **state)
         {PEAKS, "theta1_deg twice, spaces around",
          "config, theta1_deg ,theta1_deg,theta2_deg,theta3_deg,family,freq\na,0,0,0,0,t,1\n", 1, "twice"},
         {CONFIGS, "config twice", "config,theta1_deg,theta2_deg,theta3_deg,config\na,0,0,0,b\n", 1, "twice"},
-        {SWEEP, "magnitude twice", "freq,magnitude,magnitude\n1,1,1\n", 1, "twice"},
+        /* the sweep reader tells columns by meaning: two magnitudes are two candidates */
+        {SWEEP, "magnitude twice", "freq,magnitude,magnitude\n1,1,1\n", 1, "candidate magnitude columns"},
+        {SWEEP, "freq twice", "freq,freq,magnitude\n1,1,1\n", 1, "freq"},
         {PARAMS, "value twice", "name,value,value\nk,1,2\n", 1, "twice"},
         {PARAMS, "name twice, after a comment", "# made by hand\nname,name,value\nk,k,2\n", 2, "twice"},
         {CAMPAIGN, "input twice",

@@ -517,17 +517,17 @@ static void test_row12_silent_oddities(void **state)
     struct run r;
     /* a repeated column, in every reader the commands use */
     static const struct {
-        const char *file, *text, *args[8];
+        const char *file, *text, *args[8], *must;   /* must: what the message says, "twice" if NULL */
     } dup[] = {
         {"dup-peaks.csv", "config,theta1_deg,theta2_deg,theta3_deg,family,freq,freq\na,0,60,60,t,2.7,3\n",
-         {"fit", "@", "--starts", "1", NULL}},
+         {"fit", "@", "--starts", "1", NULL}, NULL},
         {"dup-configs.csv", "config,theta1_deg,theta2_deg,theta2_deg,theta3_deg\na,0,60,61,60\n",
-         {"freq", "--configs", "@", NULL}},
+         {"freq", "--configs", "@", NULL}, NULL},
         {"dup-sweep.csv", "freq,magnitude,magnitude\n1,1,2\n2,1,2\n3,5,2\n4,1,2\n5,1,2\n6,1,2\n7,1,2\n8,1,2\n9,1,2\n",
-         {"peaks", "@", "--at", "0,60,60", NULL}},
+         {"peaks", "@", "--at", "0,60,60", NULL}, "candidate magnitude columns"},
         {"dup-manifest.csv", "test,sweep,theta1_deg,theta2_deg,theta3_deg,lock,input,output,output\nt,s.csv,0,0,0,,tau1,th1,th1\n",
-         {"peaks", "--campaign", "@", NULL}},
-        {"dup-params.csv", "name,value,value\nk,1,2\n", {"freq", "--at", "0,60,60", "--params-in", "@", NULL}},
+         {"peaks", "--campaign", "@", NULL}, NULL},
+        {"dup-params.csv", "name,value,value\nk,1,2\n", {"freq", "--at", "0,60,60", "--params-in", "@", NULL}, NULL},
     };
     for (size_t i = 0; i < sizeof dup / sizeof dup[0]; i++) {
         tmp_text(path, sizeof path, dup[i].file, dup[i].text);
@@ -537,7 +537,8 @@ static void test_row12_silent_oddities(void **state)
         run_lists(&r, args, NULL);
         snprintf(must, sizeof must, "%s:1:", path);
         expect_refused(&r, dup[i].file, must);
-        CHECK(&r, strstr(r.err, "twice") != NULL, "%s: the message does not say the column is given twice", dup[i].file);
+        const char *word = dup[i].must ? dup[i].must : "twice";
+        CHECK(&r, strstr(r.err, word) != NULL, "%s: the message does not say \"%s\"", dup[i].file, word);
         run_free(&r);
     }
     /* a fit specification: NUL byte, repeated statements */

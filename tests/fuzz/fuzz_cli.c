@@ -27,6 +27,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
+#include <signal.h>
 #include <string.h>
 #include <sys/stat.h>
 
@@ -202,7 +203,13 @@ static int run_captured(int c, int argc, char **argv, char **out, char **err)
     dup2(out_fd, STDOUT_FILENO);
     dup2(err_fd, STDERR_FILENO);
     if (chdir(work_dir) != 0) die("cannot enter the scratch directory");
+    /* a command that writes files installs its own handlers (they remove its temporaries):
+     * the fuzzer's own come back after it */
+    static const int sigs[] = { SIGINT, SIGTERM, SIGHUP, SIGPIPE };
+    struct sigaction saved_sa[4];
+    for (int i = 0; i < 4; i++) sigaction(sigs[i], NULL, &saved_sa[i]);
     int rc = commands[c].run(argc, argv);
+    for (int i = 0; i < 4; i++) sigaction(sigs[i], &saved_sa[i], NULL);
     fflush(stdout);
     fflush(stderr);
     if (fchdir(here) != 0) die("cannot leave the scratch directory");
