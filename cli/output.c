@@ -254,6 +254,8 @@ static int classify(cli_out *o, const struct stat *out_st)
         o->to = T_STDOUT;
         return EXIT_OK;
     }
+    /* no file has an empty name: refused here, not found only when it is put in place */
+    if (!o->path[0]) return cli_error("%s: an empty file name", o->option);
     if (strlen(o->path) + 16 >= PATHCAP) return cli_error("%s %s: path too long", o->option, o->path);
     if (stat(o->path, &o->st) != 0) {
         if (errno != ENOENT) return cli_error("%s %s: %s", o->option, o->path, strerror(errno));

@@ -628,6 +628,14 @@ static void test_fuzz_findings(void **state)
     expect_refused(&r, "simulate --at-configs with a bad second row", ":3:");
     CHECK(&r, r.out_len == 0, "simulate --at-configs with a bad row: %zu bytes on stdout", r.out_len);
     run_free(&r);
+    /* an empty output name was found only when the file was put in place, after the table */
+    flexid(&r, "design", "--free", "k", "--count", "1", "--grid", "th2=0:90:3", "--out", "", NULL);
+    expect_refused(&r, "design --out \"\"", "--out");
+    CHECK(&r, r.out_len == 0, "design --out \"\": %zu bytes on stdout", r.out_len);
+    run_free(&r);
+    flexid(&r, "fit", data, "--starts", "1", "--params-out", "", NULL);
+    expect_refused(&r, "fit --params-out \"\"", "--params-out");
+    run_free(&r);
     end_test();
 }
 
