@@ -157,6 +157,8 @@ static int grid_configs(config_list *c, const char *spec, const double *base, un
         n[nr] = strtol(c2 + 1, &ne, 10);
         if (fio_parse_angle(eq + 1, &lo[nr]) || fio_parse_angle(c1 + 1, &hi[nr]) || *ne || n[nr] < 1 || n[nr] > 2000)
             return cli_error("--grid %s: FROM and TO in degrees (at most 1e9), N from 1 to 2000", spec);
+        for (int r = 0; r < nr; r++)
+            if (joint[r] == (int)j - 1) return cli_error("--grid %s: th%ld given twice", spec, j);
         joint[nr++] = (int)j - 1;
     }
     long total = 1;
@@ -187,7 +189,9 @@ static void print_prediction(const flex_arm *arm, int nf, const int *index, cons
         if (isfinite(rel_se[j])) printf("%.2f%%", 100 * rel_se[j]);
         else printf("undetermined");
     }
-    printf("\n  log10 det(information) %.4g; correlations:", ld);
+    /* a singular information (a parameter no mode depends on) has no logarithm to print */
+    if (isfinite(ld)) printf("\n  log10 det(information) %.4g; correlations:", ld);
+    else printf("\n  log10 det(information) - (singular: not every parameter is determined); correlations:");
     for (int x = 0; x < nf; x++)
         for (int y = x + 1; y < nf; y++) {
             double c = corr[x + nf * y];

@@ -633,6 +633,14 @@ static void test_fuzz_findings(void **state)
     expect_refused(&r, "design --out \"\"", "--out");
     CHECK(&r, r.out_len == 0, "design --out \"\": %zu bytes on stdout", r.out_len);
     run_free(&r);
+    /* design printed log10 det(information) -inf when a free parameter enters no mode (g at
+     * 0), and took a grid joint twice (the later range silently overwrote the earlier) */
+    flexid(&r, "design", "--free", "g,m", "--count", "2", "--grid", "th3=0:90:3", NULL);
+    expect_good(&r, "design with a parameter no mode depends on");
+    run_free(&r);
+    flexid(&r, "design", "--free", "k", "--count", "2", "--grid", "th3=0:90:3,th3=0:900:3", NULL);
+    expect_refused(&r, "design --grid with th3 twice", "twice");
+    run_free(&r);
     flexid(&r, "fit", data, "--starts", "1", "--params-out", "", NULL);
     expect_refused(&r, "fit --params-out \"\"", "--params-out");
     run_free(&r);
