@@ -6,9 +6,11 @@
 #include "campaign.h"
 #include "cli.h"
 #include "commands.h"
+#include "figures.h"
 #include "fit_report.h"
 #include "output.h"
 #include "plot.h"
+#include "report.h"
 
 #include <math.h>
 #include <nlopt.h>
@@ -25,7 +27,7 @@ static const char fit_usage[] =
     "                  [--cv] [--profile] [--bootstrap N] [--evaluate] [--params-in FILE]\n"
     "                  [--visible-db DB] [--clear-db DB] [--missed-cost C] [--prominence DB]\n"
     "                  [--quiet] [--params-out FILE] [--residuals-out FILE] [--configs-out FILE]\n"
-    "                  [--arm-out FILE] [--plot FILE]\n"
+    "                  [--arm-out FILE] [--plot FILE] [--report FILE.html]\n"
     "\n"
     "Fits the free parameters so that the model's frequencies match measured peaks (CSV\n"
     "config,theta1_deg,theta2_deg,theta3_deg,family,freq[,sigma][,lock][,mode][,unit]; `-` =\n"
@@ -37,9 +39,11 @@ static const char fit_usage[] =
     "--campaign MANIFEST.csv finds the peaks of every test's sweep (as `flexid peaks --campaign`)\n"
     "and fits them in one step; frequencies stay in each sweep's unit, so omega can be freed.\n"
     "Where a test is known (a campaign, or input and output columns in DATA.csv) a peak pairs only\n"
-    "with a mode that test shows: inside its swept band, outside its excluded ranges, and at most\n"
-    "--visible-db below the test's strongest mode in that input-output response (modal residues);\n"
-    "the report lists the modes a test shows clearly (within --clear-db) that no peak matched.\n"
+    "with a mode that test shows: never with one its input and output do not reach (a zero modal\n"
+    "residue), and at a growing cost with one outside the swept band, inside an excluded range or\n"
+    "more than --visible-db below the test's strongest mode (a continuous cost, so that the search\n"
+    "meets no jumps). The report lists the modes a test shows clearly (within --clear-db of its\n"
+    "strongest, in the band) that no peak matched.\n"
     "\n"
     "  --free LIST        parameters to fit (default k,kt,m,jtip)\n"
     "  --bound N=LO:HI    bounds (default: [v/20, 20 v] on a log scale for a value v > 0,\n"
@@ -62,7 +66,8 @@ static const char fit_usage[] =
     "  --evaluate         no search: the report and outputs at the initial values (with\n"
     "                     --params-in, a calibration made before judged on these data)\n"
     "  --params-in F      parameter values from a --params-out CSV (before --set)\n"
-    "  --visible-db DB    how far below its test's strongest mode a mode may pair (default 40)\n"
+    "  --visible-db DB    how far below its test's strongest mode a mode pairs freely (default\n"
+    "                     60); weaker modes cost more, unreached ones never pair\n"
     "  --clear-db DB      a mode within DB of the strongest is one its test shows clearly: listed\n"
     "                     when no peak matched it (default 20)\n"
     "  --missed-cost C    cost of each such missed mode, as of an unpaired peak (default 0)\n"
@@ -75,8 +80,11 @@ static const char fit_usage[] =
     "  --configs-out F    CSV per configuration: config,theta*_deg,lock,peaks,paired_before,\n"
     "                     rms_before,paired,rms,unpaired,missed,flag,cv_rms\n"
     "  --arm-out F        the calibrated arm as a description file (--arm F gives it back)\n"
-    "  --plot F.svg|F.png predicted against measured, and the residuals per configuration,\n"
-    "                     before and after the fit\n"
+    "  --plot F.svg|F.png predicted against measured, and the residuals by configuration and\n"
+    "                     mode label, before and after the fit (unpaired peaks on the edge)\n"
+    "  --report F.html    the calibration report: one self-contained HTML file (inline\n"
+    "                     pictures, no external resource) with everything the text report\n"
+    "                     says, the pictures, and the command that made it\n"
     "\n"
     "Outputs are checked before the fit starts and written all or none; none may be an input\n"
     "(flexid(1), OUTPUT FILES). Exit status 0 fitted, 1 no finite point found, 2 bad input or\n"
@@ -86,10 +94,10 @@ static const char fit_usage[] =
 enum { OPT_FREE = 2300, OPT_BOUND, OPT_STARTS, OPT_SEED, OPT_ALGO, OPT_THREADS, OPT_MAXEVAL,
        OPT_CV, OPT_QUIET, OPT_PARAMS_OUT, OPT_RESID_OUT, OPT_PLOT, OPT_LOSS, OPT_LOSS_SCALE, OPT_UNPAIRED,
        OPT_PROFILE, OPT_BOOTSTRAP, OPT_EVALUATE, OPT_CAMPAIGN, OPT_VISIBLE, OPT_CLEAR, OPT_MISSED, OPT_PROMINENCE,
-       OPT_CONFIGS_OUT, OPT_ARM_OUT };
+       OPT_CONFIGS_OUT, OPT_ARM_OUT, OPT_REPORT };
 
 typedef struct {
-    const char *free_list, *algo, *params_out, *resid_out, *plot, *campaign, *configs_out, *arm_out;
+    const char *free_list, *algo, *params_out, *resid_out, *plot, *campaign, *configs_out, *arm_out, *report;
     double visible_db, clear_db, missed_cost, prominence;
     const char *bounds[IDENT_MAX_FREE * 2];
     int nbounds, cv, quiet, threads, profile, evaluate;
@@ -126,6 +134,12 @@ static void show_progress(void *ctx, int done, int total, double best)
 }
 
 /* ---------------------------------------------------------------- options */
+
+static int ends_with(const char *s, const char *suffix)
+{
+    size_t n = strlen(s), k = strlen(suffix);
+    return n >= k && strcmp(s + n - k, suffix) == 0;
+}
 
 static int fit_option(void *ctx, int id, const char *arg)
 {
@@ -171,6 +185,10 @@ static int fit_option(void *ctx, int id, const char *arg)
     case OPT_UNPAIRED:
         if (fio_parse_double(arg, &a->unpaired) || !(a->unpaired >= 0))
             return cli_error("--unpaired-cost %s: a number >= 0", arg);
+        return 0;
+    case OPT_REPORT:
+        if (!ends_with(arg, ".html")) return cli_error("--report %s: a report file must end in .html", arg);
+        a->report = arg;
         return 0;
     case OPT_PROFILE: a->profile = 1; return 0;
     case OPT_EVALUATE: a->evaluate = 1; return 0;
@@ -239,8 +257,7 @@ static void write_residuals(FILE *fp, const ident_data *d, const ident_residual 
             fprintf(fp, ",,,,");
         }
         if (isfinite(r->z)) fprintf(fp, "%.4g", r->z);
-        fprintf(fp, ",%s,", r->flags & IDENT_PEAK_IGNORED ? "ignored" : r->flags & IDENT_PEAK_UNPAIRED ? "unpaired"
-                           : r->flags & IDENT_PEAK_OUTLIER ? "outlier" : "");
+        fprintf(fp, ",%s,", fit_peak_flag(r));
         fio_csv_field(fp, cf.id);
         fputc(',', fp);
         if (p->sigma > 0) fprintf(fp, "%.6g", fit_shown(p->sigma, p->unit, m, omega));
@@ -311,65 +328,7 @@ static int write_arm(FILE *fp, const ident_fit *f, const ident_data *d, const cl
     return rc;
 }
 
-/* Predicted against measured, and relative residuals by configuration, before and after. */
-static int plot_fit(const cli_out *path, const ident_fit *f, const ident_data *d, const cli_model_opts *m, char *err, size_t errlen)
-{
-    int n = ident_data_npeaks(d);
-    double omega = flex_arm_omega(ident_fit_arm(f));
-    const ident_residual *before = ident_fit_residuals(f, 0), *after = ident_fit_residuals(f, 1);
-    double *buf = malloc(7 * (size_t)(n > 0 ? n : 1) * sizeof *buf);
-    if (!buf) { snprintf(err, errlen, "out of memory"); return -1; }
-    double *mx = buf, *pb = buf + n, *pa = buf + 2 * n, *cx = buf + 3 * n, *rb = buf + 4 * n, *ra = buf + 5 * n;
-    double diag[2] = { INFINITY, 0 };
-    for (int k = 0; k < n; k++) {
-        const ident_peak *p = ident_data_peak(d, k);
-        int c = ident_data_peak_config(d, k), pos = 0;
-        ident_config cf;
-        ident_data_config(d, c, &cf);
-        while (cf.peak[pos] != k) pos++;
-        mx[k] = fit_shown(p->freq, p->unit, m, omega);
-        pb[k] = before[k].mode ? fit_shown(before[k].predicted, p->unit, m, omega) : NAN;   /* unpaired: not drawn */
-        pa[k] = after[k].mode ? fit_shown(after[k].predicted, p->unit, m, omega) : NAN;
-        /* residuals at x = configuration number, peaks of one config side by side */
-        cx[k] = c + 1 + 0.5 * ((pos + 0.5) / cf.npeaks - 0.5);
-        rb[k] = before[k].mode ? 100 * before[k].rel : NAN;
-        ra[k] = after[k].mode ? 100 * after[k].rel : NAN;
-        diag[0] = fmin(diag[0], mx[k]);
-        diag[1] = fmax(diag[1], mx[k]);
-    }
-    double dx[2] = { diag[0], diag[1] }, zx[2] = { 0.5, ident_data_nconfigs(d) + 0.5 }, zy[2] = { 0, 0 };
-    char xl[96], yl[96], t1[300];
-    const char *u = cli_unit_label(m);
-    snprintf(xl, sizeof xl, "measured frequency [%s]", u);
-    snprintf(yl, sizeof yl, "predicted [%s]", u);
-    snprintf(t1, sizeof t1, "Fit to %s: predicted against measured", ident_data_source(d));
-    plot_series s1[3] = {
-        { "measured = predicted", 2, dx, dx, PLOT_GREY, PLOT_DASHED },
-        { "before", n, mx, pb, PLOT_R, PLOT_POINTS },
-        { "after", n, mx, pa, PLOT_T, PLOT_POINTS },
-    };
-    plot_series s2[3] = {
-        { NULL, 2, zx, zy, PLOT_GREY, PLOT_DASHED },
-        { "before", n, cx, rb, PLOT_R, PLOT_POINTS },
-        { "after", n, cx, ra, PLOT_T, PLOT_POINTS },
-    };
-    plot_panel panels[2] = {
-        { t1, xl, yl, 0, 0, 3, s1, 1 },
-        { "Relative residuals per configuration (unpaired peaks not shown)",
-          "configuration (in the order of the data file)", "residual [%]", 0, 0, 3, s2, 0 },
-    };
-    int rc = plot_panels(path, 2, panels, err, errlen);
-    free(buf);
-    return rc;
-}
-
 /* ---------------------------------------------------------------- the command */
-
-static int ends_with(const char *s, const char *suffix)
-{
-    size_t n = strlen(s), k = strlen(suffix);
-    return n >= k && strcmp(s + n - k, suffix) == 0;
-}
 
 /* "--bound NAME=LOWER:UPPER" into its parts; 0 ok, EXIT_USAGE after a message. */
 static int parse_bound(const char *b, char *name, size_t namelen, double *lo, double *hi)
@@ -404,11 +363,12 @@ int cmd_fit(int argc, char **argv)
         { "clear-db", required_argument, NULL, OPT_CLEAR }, { "missed-cost", required_argument, NULL, OPT_MISSED },
         { "prominence", required_argument, NULL, OPT_PROMINENCE },
         { "configs-out", required_argument, NULL, OPT_CONFIGS_OUT }, { "arm-out", required_argument, NULL, OPT_ARM_OUT },
+        { "report", required_argument, NULL, OPT_REPORT },
         { NULL, 0, NULL, 0 }
     };
     static const cli_command cmd = { "fit", fit_usage, CO_ARM | CO_SET | CO_UNIT, options, fit_option, 0, 1 };
     cli_model_opts m;
-    fit_args a = { .seed = -1, .loss = IDENT_LOSS_L2, .loss_scale = 0.05, .unpaired = NAN, .visible_db = 40, .clear_db = 20,
+    fit_args a = { .seed = -1, .loss = IDENT_LOSS_L2, .loss_scale = 0.05, .unpaired = NAN, .visible_db = 60, .clear_db = 20,
                    .prominence = 6 };
     int first, pr = cli_parse(argc, argv, &cmd, &m, &a, &first);
     if (pr >= 0) return pr;
@@ -467,6 +427,7 @@ int cmd_fit(int argc, char **argv)
     cli_out *cout = cli_outs_add(outs, "--configs-out", a.configs_out, CLI_OUT_STREAM);
     cli_out *aout = cli_outs_add(outs, "--arm-out", a.arm_out, CLI_OUT_STREAM);
     cli_out *plot = cli_outs_add(outs, "--plot", a.plot, CLI_OUT_NAMED);
+    cli_out *report = cli_outs_add(outs, "--report", a.report, CLI_OUT_STREAM);
     if (cli_outs_open(outs)) goto done;
 
     if (a.campaign) {
@@ -547,7 +508,22 @@ int cmd_fit(int argc, char **argv)
     if (a.cv && ident_fit_cv(f)) cli_error("--cv: %s", ident_fit_errmsg(f));
     if (!a.quiet) fit_print_report(stdout, f, d, &m);
     rc = EXIT_OK;
-    if (plot && plot_fit(plot, f, d, &m, err, sizeof err)) rc = cli_error("--plot %s", err);
+    if (plot) {
+        plot_dest pd = { .out = plot };
+        if (fig_fit(&pd, f, d, &m, err, sizeof err)) rc = cli_error("--plot %s", err);
+    }
+    if (rc == EXIT_OK && report) {
+        report_fit_input ri = { .fit = f, .data = d, .model = &m, .data_path = data_path,
+                                .spec_path = spec_given ? input : NULL };
+        campaign_panels panels = { 0 };
+        if (a.campaign && (rc = campaign_make_panels(&panels, &camp, d, f)) == EXIT_OK) {
+            ri.ntests = panels.n;
+            ri.tests = panels.tests;
+            ri.test_notes = (const char *const *)panels.notes;
+        }
+        if (rc == EXIT_OK && report_fit(report, &ri, err, sizeof err)) rc = cli_error("--report %s", err);
+        campaign_panels_free(&panels);
+    }
     if (pout) write_params(cli_out_fp(pout), f);
     if (rout) write_residuals(cli_out_fp(rout), d, ident_fit_residuals(f, 1), &m, omega);
     if (cout) write_configs(cli_out_fp(cout), f, d);

@@ -5,9 +5,10 @@
  * small good files (files[] below, made once per process, several by the commands).
  *
  * Besides crashes and sanitizer reports, a finding is: an exit status other than 0, 1 or 2;
- * NaN or infinity on stdout or in a file it wrote (pictures, arms and `#` comments aside);
- * data on stdout with exit status 2 (bad input prints nothing). A finding's report goes to
- * stderr, which libFuzzer's -close_fd_mask hides: replay the input (build/replay_cli FILE).
+ * NaN or infinity on stdout or in a file it wrote (pictures, reports, arms, `#` comments and
+ * NAME=inf aside: inf is a legal value, a rigid gear); data on stdout with exit status 2 (bad
+ * input prints nothing). A finding's report goes to stderr, which libFuzzer's -close_fd_mask
+ * hides: replay the input (build/replay_cli FILE) to read it.
  * The work per input is bounded: the slow commands get small defaults that come before the
  * input's own arguments (a later option wins), and an input whose size option (starts, steps,
  * grid points...) is beyond its cap is skipped. No argument may hold a '/', so whatever a
@@ -126,9 +127,10 @@ static void clean_work_dir(char *bad, size_t badlen)
     for (struct dirent *e; (e = readdir(d));) {
         if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
         snprintf(path, sizeof path, "%s/%s", work_dir, e->d_name);
-        size_t n = strlen(e->d_name);
-        int picture = n > 4 && (!strcmp(e->d_name + n - 4, ".png") || !strcmp(e->d_name + n - 4, ".svg"));
-        FILE *fp = picture || bad[0] ? NULL : fopen(path, "rb");
+        /* pictures, and reports (HTML: their tables list every parameter, inf for a rigid gear) */
+        const char *dot = strrchr(e->d_name, '.');
+        int skip = dot && (!strcmp(dot, ".png") || !strcmp(dot, ".svg") || !strcmp(dot, ".html"));
+        FILE *fp = skip || bad[0] ? NULL : fopen(path, "rb");
         if (fp) {
             static char text[1 << 20];
             size_t got = fread(text, 1, sizeof text - 1, fp);
@@ -143,7 +145,8 @@ static void clean_work_dir(char *bad, size_t badlen)
 }
 
 /* NaN or infinity as a token (a word of letters, any case, any sign) on a line that is not a
- * `#` comment: provenance comments echo the inputs, and an arm may say inf (a rigid gear). */
+ * `#` comment, other than NAME=inf: provenance echoes the inputs, and inf is a parameter's
+ * legal value (a rigid gear, kg1=inf), which reports and arm files repeat. */
 static int nonfinite_token(const char *s)
 {
     int comment = s[0] == '#';
@@ -153,8 +156,8 @@ static int nonfinite_token(const char *s)
         const char *q = p;
         while (isalpha((unsigned char)*q)) q++;
         size_t n = (size_t)(q - p);
-        if (!comment && ((n == 3 && (!strncasecmp(p, "nan", 3) || !strncasecmp(p, "inf", 3)))
-                         || (n == 8 && !strncasecmp(p, "infinity", 8))))
+        int inf = n == 3 && !strncasecmp(p, "inf", 3), assigned = inf && p > s && p[-1] == '=';
+        if (!comment && !assigned && (inf || (n == 3 && !strncasecmp(p, "nan", 3)) || (n == 8 && !strncasecmp(p, "infinity", 8))))
             return 1;
         p = q;
     }
