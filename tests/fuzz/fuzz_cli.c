@@ -224,12 +224,40 @@ static int run_captured(int c, int argc, char **argv, char **out, char **err)
     return rc;
 }
 
+static char base_dir[DIR_LEN];
+
+static void remove_entries(const char *dir)
+{
+    DIR *d = opendir(dir);
+    if (!d) return;
+    char path[DIR_LEN + 256 + 16];
+    for (struct dirent *e; (e = readdir(d));)
+        if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) {
+            snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+            unlink(path);
+        }
+    closedir(d);
+}
+
+/* At exit, the scratch directory goes (after a finding it stays, beside the input). */
+static void remove_scratch(void)
+{
+    remove_entries(in_dir);
+    remove_entries(work_dir);
+    rmdir(in_dir);
+    rmdir(work_dir);
+    unlink(out_path);
+    unlink(err_path);
+    rmdir(base_dir);
+}
+
 /* Make the scratch directories and the good files, once per process. */
 static void setup(void)
 {
     const char *tmp = getenv("TMPDIR") && *getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp";
-    char base[DIR_LEN];
-    if (snprintf(base, sizeof base, "%s/flexid-fuzz-cli-%ld", tmp, (long)getpid()) >= (int)sizeof base) die("TMPDIR too long");
+    char *base = base_dir;
+    if (snprintf(base_dir, sizeof base_dir, "%s/flexid-fuzz-cli-%ld", tmp, (long)getpid()) >= (int)sizeof base_dir)
+        die("TMPDIR too long");
     snprintf(in_dir, sizeof in_dir, "%s/in", base);
     snprintf(work_dir, sizeof work_dir, "%s/work", base);
     snprintf(out_path, sizeof out_path, "%s/stdout", base);
@@ -237,6 +265,7 @@ static void setup(void)
     if ((mkdir(base, 0700) && errno != EEXIST) || (mkdir(in_dir, 0700) && errno != EEXIST)
         || (mkdir(work_dir, 0700) && errno != EEXIST))
         die("cannot make the scratch directories");
+    atexit(remove_scratch);
     /* a command that reads standard input reads nothing */
     int devnull = open("/dev/null", O_RDONLY);
     if (devnull < 0 || dup2(devnull, STDIN_FILENO) < 0) die("cannot open /dev/null");
