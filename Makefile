@@ -65,6 +65,8 @@ SAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sa
 # Fuzzing: libFuzzer targets built with clang, ASan and UBSan into build-fuzz; `make fuzz` runs
 # each for FUZZ_TIME seconds from the seed corpus in tests/fuzz/corpus/NAME.
 FUZZ_TIME   ?= 12
+# `make peak-study`: simulated sweeps per row of its table
+PEAK_STUDY_REPS ?= 200
 FUZZ_CFLAGS := -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=undefined -fsanitize=fuzzer-no-link
 
 # ---------------------------------------------------------------- sources
@@ -80,7 +82,7 @@ SONAME      := libflexid.so.$(SOVERSION)
 FUZZ_TARGETS := arm peaks sweep spec cli
 UNIT_TESTS  := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce \
                $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads $(BUILD)/test_gravity \
-               $(BUILD)/test_sweep $(BUILD)/test_formats
+               $(BUILD)/test_sweep $(BUILD)/test_peaks $(BUILD)/test_formats
 CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli $(BUILD)/test_output_cli \
                $(BUILD)/test_sweep_cli $(BUILD)/test_hardening_cli
 # statistical checks and campaigns that run many fits: too slow under valgrind, so not in memcheck
@@ -89,7 +91,7 @@ CLI_UNIT_TESTS := $(BUILD)/test_report
 TESTS       := $(UNIT_TESTS) $(CLI_TESTS) $(TRUST_TESTS) $(CLI_UNIT_TESTS) $(FUZZ_TARGETS:%=$(BUILD)/replay_%)
 
 .PHONY: all test bench deps deps-ci clean sanitize memcheck limits fuzz fuzzers help install uninstall \
-        layers check-plplot
+        layers check-plplot peak-study
 .SECONDARY:
 all: $(BUILD)/flexid $(BUILD)/$(SONAME)
 
@@ -105,6 +107,7 @@ help:
 	@echo "make sanitize    build with ASan+UBSan into build-san and run the tests"
 	@echo "make memcheck    the command-line tests under valgrind memcheck"
 	@echo "make limits      a 1,000,000-row configurations file, a 10,000-peak fit"
+	@echo "make peak-study  bias and spread of the peak estimator on simulated sweeps (minutes)"
 	@echo "make fuzz        each libFuzzer target for FUZZ_TIME seconds (default 12)"
 	@echo "make clean       remove build outputs"
 	@echo "settings: LAPACK=static|pkg-config (default static: reference LAPACK linked in), CC, OPT, PREFIX"
@@ -115,7 +118,7 @@ $(BUILD)/model/%.o: model/%.c
 	$(CC) $(MODEL_INC) $(LAPACKE_CFLAGS) $(DEPFLAGS) $(WARN) -fPIC $(CFLAGS) -c $< -o $@
 $(BUILD)/ident/%.o: ident/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(IDENT_INC) $(NLOPT_CFLAGS) $(GSL_CFLAGS) $(DEPFLAGS) $(WARN) -fPIC $(CFLAGS) -c $< -o $@
+	$(CC) $(IDENT_INC) $(LAPACKE_CFLAGS) $(NLOPT_CFLAGS) $(GSL_CFLAGS) $(DEPFLAGS) $(WARN) -fPIC $(CFLAGS) -c $< -o $@
 $(BUILD)/formats/%.o: formats/%.c
 	@mkdir -p $(dir $@)
 	$(CC) $(FORMATS_INC) $(DEPFLAGS) $(WARN) -fPIC $(CFLAGS) -c $< -o $@
@@ -165,7 +168,7 @@ $(BUILD)/flexid: $(BUILD)/cli/main.o $(CLI_OBJ) $(BUILD)/libflexid.a
 # unit tests per module; they link the static library (and look into the module's folder)
 UNIT_LINK = $(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) $(LIB_DEPS)
 $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce $(BUILD)/test_ident \
-$(BUILD)/test_threads $(BUILD)/test_gravity $(BUILD)/test_sweep: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
+$(BUILD)/test_threads $(BUILD)/test_gravity $(BUILD)/test_sweep $(BUILD)/test_peaks: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
 $(BUILD)/test_csvread $(BUILD)/test_formats: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
@@ -223,6 +226,11 @@ memcheck: $(BUILD)/flexid $(CLI_TESTS)
 
 limits: $(BUILD)/flexid
 	sh tests/limits.sh $(BUILD)/flexid
+
+$(BUILD)/peak_study: $(BUILD)/tests/peak_study.o $(BUILD)/libflexid.a
+	$(CC) $(CFLAGS) -o $@ $^ $(LIB_DEPS)
+peak-study: $(BUILD)/peak_study
+	$(BUILD)/peak_study $(PEAK_STUDY_REPS)
 
 fuzz:
 	$(MAKE) BUILD=build-fuzz CC=clang CFLAGS="$(FUZZ_CFLAGS)" fuzzers

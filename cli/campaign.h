@@ -25,12 +25,14 @@ typedef struct {
     ident_data *data;
 } campaign;
 
-/* Reads the manifest and every sweep, finds the peaks (prominence in dB) and builds the data;
+/* Reads the manifest and every sweep, finds the peaks (the estimator's settings peak_opts; the
+ * test's excluded ranges are added) with their sigma and quality, and builds the data;
  * checks each test's output name against the arm. A sweep whose header gives no frequency unit
  * is in the manifest's unit column; with neither it is refused. outs (may be NULL): the
  * command's opened output set, which each sweep is checked against before it is read (no
  * output may be a sweep). EXIT_OK, or EXIT_USAGE after a message naming the file and line. */
-int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, double prominence, cli_outs *outs);
+int campaign_load(campaign *c, const char *manifest, const flex_arm *arm, const ident_peak_opts *peak_opts,
+                  cli_outs *outs);
 void campaign_free(campaign *c);   /* NULL-safe, also after a failed load */
 
 /* The report's panel of every test (figures.h) after a fit of the campaign's data d: the

@@ -431,7 +431,9 @@ int cmd_fit(int argc, char **argv)
     if (cli_outs_open(outs)) goto done;
 
     if (a.campaign) {
-        if ((rc = campaign_load(&camp, a.campaign, arm, a.prominence, outs))) goto done;
+        ident_peak_opts po = ident_peak_opts_default();
+        po.min_prominence_db = a.prominence;
+        if ((rc = campaign_load(&camp, a.campaign, arm, &po, outs))) goto done;
         rc = EXIT_USAGE;
         d = camp.data;
         camp.data = NULL;   /* d is freed below */

@@ -107,8 +107,13 @@ static void test_original_format(void **state)
     struct run r, h;
     flexid(&r, "peaks", path, "--at", "0,60,60", NULL);
     flexid(&h, "peaks", path, "--at", "0,60,60", "--unit", "Hz", NULL);
-    CHECK(&r, r.status == 0 && h.status == 0 && strcmp(r.out, h.out) == 0,
-          "--unit changes the printed peaks of a sweep (they stay in its unit):\n%s\n%s", r.out, h.out);
+    /* the same numbers; only the unit column says which unit they are in */
+    char *norm = r.out ? strstr(r.out, ",norm,") : NULL, *hz = h.out ? strstr(h.out, ",Hz,") : NULL;
+    int same = norm && hz && (size_t)(norm - r.out) == (size_t)(hz - h.out) && !strncmp(r.out, h.out, (size_t)(norm - r.out))
+               && !strcmp(norm + 6, hz + 4);
+    CHECK(&r, r.status == 0 && h.status == 0 && same,
+          "--unit changes more than the unit column of the printed peaks (they stay in the sweep's unit):\n%s\n%s",
+          r.out, h.out);
     double f[MAX_PEAKS];
     CHECK(&r, peak_freqs(&r, f) == 1 && fabs(f[0] - 2) < 0.01, "one peak at 2 expected:\n%s", r.out);
     run_free(&r);

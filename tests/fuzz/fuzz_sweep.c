@@ -1,5 +1,6 @@
 /* fuzz_sweep.c: the swept-sine reader (instrument exports: preamble, delimiters, units) and the
- * peak finder on what it accepts. */
+ * peak finders on what it accepts (magnitude only, and the modal estimator where the file has a
+ * phase). */
 #include "fio.h"
 #include "fuzz_util.h"
 
@@ -17,6 +18,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         ident_find_peaks(s, 3, found, 64, &n);
         for (int i = 0; i < n; i++)
             if (!isfinite(found[i].freq) || !(found[i].freq > 0)) abort();   /* a finding */
+        ident_peak_opts o = ident_peak_opts_default();
+        o.keep_rejected = 1;
+        if (ident_estimate_peaks(s, &o, found, 64, &n) != IDENT_OK) abort();
+        for (int i = 0; i < n; i++)
+            if (!isfinite(found[i].freq) || !(found[i].freq > 0) || !(found[i].quality >= 0 && found[i].quality <= 1) ||
+                (found[i].sigma < 0))
+                abort();
         ident_sweep_free(s);
     }
     return 0;
