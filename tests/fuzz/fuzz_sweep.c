@@ -18,9 +18,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         ident_find_peaks(s, 3, found, 64, &n);
         for (int i = 0; i < n; i++)
             if (!isfinite(found[i].freq) || !(found[i].freq > 0)) abort();   /* a finding */
-        ident_peak_opts o = ident_peak_opts_default();
-        o.keep_rejected = 1;
-        if (ident_estimate_peaks(s, &o, found, 64, &n) != IDENT_OK) abort();
+        ident_peak_opts po = ident_peak_opts_default();
+        po.keep_rejected = 1;
+        if (ident_estimate_peaks(s, &po, found, 64, &n) != IDENT_OK) abort();
         for (int i = 0; i < n; i++)
             if (!isfinite(found[i].freq) || !(found[i].freq > 0) || !(found[i].quality >= 0 && found[i].quality <= 1) ||
                 (found[i].sigma < 0))

@@ -8,11 +8,17 @@
 #include <stdlib.h>
 #include <unistd.h>
 
-/* Write data to this process's scratch file and return its path (static storage). */
+static char fuzz_path[128];
+
+static inline void fuzz_remove_file(void) { unlink(fuzz_path); }
+
+/* Write data to this process's scratch file and return its path (static storage); the file
+ * is removed when the process exits. */
 static inline const char *fuzz_file(const uint8_t *data, size_t size, const char *ext)
 {
-    static char path[128];
-    snprintf(path, sizeof path, "%s/flexid-fuzz-%ld%s", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp",
+    char *path = fuzz_path;
+    if (!path[0]) atexit(fuzz_remove_file);
+    snprintf(fuzz_path, sizeof fuzz_path, "%s/flexid-fuzz-%ld%s", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp",
              (long)getpid(), ext);
     FILE *fp = fopen(path, "wb");
     if (!fp) abort();
