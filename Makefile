@@ -88,9 +88,9 @@ SONAME      := libflexid.so.$(SOVERSION)
 FUZZ_TARGETS := arm peaks sweep spec cli
 UNIT_TESTS  := $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce \
                $(BUILD)/test_ident $(BUILD)/test_csvread $(BUILD)/test_threads $(BUILD)/test_gravity \
-               $(BUILD)/test_sweep $(BUILD)/test_peaks $(BUILD)/test_format
+               $(BUILD)/test_sweep $(BUILD)/test_peaks $(BUILD)/test_format $(BUILD)/test_formats
 CLI_TESTS   := $(BUILD)/test_cli $(BUILD)/test_fit_cli $(BUILD)/test_bode_cli $(BUILD)/test_output_cli \
-               $(BUILD)/test_sweep_cli
+               $(BUILD)/test_sweep_cli $(BUILD)/test_hardening_cli
 # statistical checks and campaigns that run many fits: too slow under valgrind, so not in memcheck
 TRUST_TESTS := $(BUILD)/test_trust $(BUILD)/test_campaign
 CLI_UNIT_TESTS := $(BUILD)/test_report
@@ -177,7 +177,7 @@ UNIT_LINK = $(CC) $(CFLAGS) -o $@ $^ $(CMOCKA_LIBS) $(LIB_DEPS)
 $(BUILD)/test_model $(BUILD)/test_frf $(BUILD)/test_hostile $(BUILD)/test_reduce $(BUILD)/test_ident \
 $(BUILD)/test_threads $(BUILD)/test_gravity $(BUILD)/test_sweep $(BUILD)/test_peaks $(BUILD)/test_format: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/tests/check_harness.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
-$(BUILD)/test_csvread: $(BUILD)/tests/test_csvread.o $(BUILD)/libflexid.a
+$(BUILD)/test_csvread $(BUILD)/test_formats: $(BUILD)/test_%: $(BUILD)/tests/test_%.o $(BUILD)/libflexid.a
 	$(UNIT_LINK)
 # black-box tests of the command line: they run $(BUILD)/flexid and link nothing of ours but
 # the test harness

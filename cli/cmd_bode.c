@@ -18,10 +18,11 @@ static const char bode_usage[] =
     "\n"
     "Receptance from a joint torque to outputs, by modal superposition with modal damping Z\n"
     "(default 0.01) on a logarithmic grid (default: a tenth of the lowest to twice the highest\n"
-    "flexible frequency, 1000 points; --from/--to in --unit). Outputs: coordinates (th1 th2 th3\n"
-    "vy2 vz2 phx2 phy2 phz2 vy3 vz3 phx3 phy3 phz3 for the reference arm, condensed ones\n"
-    "included) and body motions BODY.t BODY.r BODY.x BODY.y BODY.z (displacement: tangential,\n"
-    "radial, base axes) and BODY.at BODY.ar ... (accelerations), e.g. elbow.at, tip.at.\n"
+    "flexible frequency, 1000 points; --from/--to in --unit, within 1e-100 to 1e100 model\n"
+    "units). Outputs: coordinates (th1 th2 th3 vy2 vz2 phx2 phy2 phz2 vy3 vz3 phx3 phy3 phz3\n"
+    "for the reference arm, condensed ones included) and body motions BODY.t BODY.r BODY.x\n"
+    "BODY.y BODY.z (displacement: tangential, radial, base axes) and BODY.at BODY.ar ...\n"
+    "(accelerations), e.g. elbow.at, tip.at.\n"
     "CSV columns: freq,magnitude_db,phase_deg (and output, when several are given).\n"
     "--measured overlays a measured sweep on the plot (any sweep file `flexid peaks` reads; in\n"
     "--unit unless its header gives the unit).\n";
@@ -42,7 +43,7 @@ typedef struct {
 static int bode_option(void *ctx, int id, const char *arg)
 {
     bode_args *a = ctx;
-    char err[512];
+    char err[FIO_ERRLEN];
     switch (id) {
     case OPT_INPUT: a->input = arg; return 0;
     case OPT_OUTPUT: a->outputs = arg; return 0;
@@ -217,11 +218,7 @@ int cmd_bode(int argc, char **argv)
     for (int j = 0; j < nj; j++) th[j] = cli_rad(deg[j]);
     if (flex_ws_set_locks(ws, locks) != FLEX_OK) { cli_error("%s", flex_ws_errmsg(ws)); goto done; }
     if (flex_eval(ws, th, FLEX_WANT_SHAPES) != FLEX_OK) { rc = cli_fail(EXIT_COMPUTE, "%s", flex_ws_errmsg(ws)); goto done; }
-    double d0, d1;
-    ident_default_band(ws, &d0, &d1);
-    w0 = w0 > 0 ? w0 / unit : d0;
-    w1 = w1 > 0 ? w1 / unit : d1;
-    if (!(w0 < w1)) { cli_error("bode: --from must be below --to (default band %g to %g)", d0 * unit, d1 * unit); goto done; }
+    if (cli_response_band("bode", &o, ws, w0, w1, &w0, &w1)) goto done;
     int n = (int)points;
     w = malloc((size_t)n * sizeof *w);
     mag = malloc((size_t)n * (size_t)nout * sizeof *mag);

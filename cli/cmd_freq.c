@@ -672,7 +672,7 @@ typedef struct {
 static int path_option(void *ctx, int id, const char *arg)
 {
     path_args *a = ctx;
-    char err[512];
+    char err[FIO_ERRLEN];
     switch (id) {
     case OPT_FROM: a->from = arg; return 0;
     case OPT_TO: a->to = arg; return 0;
@@ -704,7 +704,7 @@ static int freq_main(int argc, char **argv, int path)
     int first, pr = cli_parse(argc, argv, &cmd, &o, &sa, &first);
     if (pr >= 0) return pr;
     const char *from = sa.from, *to = sa.to, *steps = sa.steps, *plot = sa.plot;
-    char err[512];
+    char err[FIO_ERRLEN];
     if (path) {
         int ranged = from || to || steps;
         if (ranged && (!from || !to || !steps)) return cli_error("sweep: --from, --to and --steps go together");

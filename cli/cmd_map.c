@@ -21,6 +21,7 @@ static const char map_usage[] =
     "joints from --at, default 0): the lowest flexible mode (default), the K-th flexible mode\n"
     "(--mode K), counted within --family if given, or the mode with track ID (--track; ids as\n"
     "`flexid sweep` gives them at the grid's first point, followed by shape across the grid).\n"
+    "FROM and TO are different angles of at most 1e9 degrees, N from 2 to 2000.\n"
     "CSV columns: theta2_deg,theta3_deg,freq (empty where the mode does not exist).\n"
     "--threads N spreads the grid over N threads (default: one per core); the output is the\n"
     "same whatever N.\n";
@@ -36,9 +37,10 @@ static int parse_range(const char *opt, const char *s, double *a, double *b, lon
     if (!c1 || !c2) return cli_error("%s %s: expected FROM:TO:N", opt, s);
     *c1 = *c2 = '\0';
     *n = strtol(c2 + 1, &end, 10);
-    if (fio_parse_double(buf, a) || fio_parse_double(c1 + 1, b) || *end || c2[1] == '\0' || *n < 2 || *n > 2000
-        || fabs(*a) > 1e9 || fabs(*b) > 1e9)
+    if (fio_parse_angle(buf, a) || fio_parse_angle(c1 + 1, b) || *end || c2[1] == '\0' || *n < 2 || *n > 2000)
         return cli_error("%s %s: FROM and TO in degrees (at most 1e9), N from 2 to 2000", opt, s);
+    /* N points at one angle are no map (and no picture: its axis would have no extent) */
+    if (*a == *b) return cli_error("%s %s: FROM and TO are the same angle; give a range", opt, s);
     return 0;
 }
 
@@ -289,7 +291,7 @@ typedef struct {
 static int map_option(void *ctx, int id, const char *arg)
 {
     map_args *a = ctx;
-    char err[512], *end = NULL;
+    char err[FIO_ERRLEN], *end = NULL;
     switch (id) {
     case OPT_TH2: a->r2 = arg; return 0;
     case OPT_TH3: a->r3 = arg; return 0;

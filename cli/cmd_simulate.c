@@ -86,10 +86,7 @@ static int write_sweep(FILE *fp, const flex_arm *arm, flex_ws *ws, const cli_mod
     if (flex_ws_set_locks(ws, locks) != FLEX_OK) return cli_error("%s", flex_ws_errmsg(ws));
     if (flex_eval(ws, th, FLEX_WANT_SHAPES) != FLEX_OK) return cli_fail(EXIT_COMPUTE, "%s", flex_ws_errmsg(ws));
     double w0, w1, unit = cli_unit_factor(o, arm);
-    ident_default_band(ws, &w0, &w1);
-    if (sa->from > 0) w0 = sa->from / unit;
-    if (sa->to > 0) w1 = sa->to / unit;
-    if (!(w0 < w1)) return cli_error("simulate --sweep: --from must be below --to");
+    if (cli_response_band("simulate --sweep", o, ws, sa->from, sa->to, &w0, &w1)) return EXIT_USAGE;
     int n = (int)sa->points;
     double *w = malloc(3 * (size_t)n * sizeof *w);
     if (!w) return cli_error("out of memory");
@@ -210,6 +207,12 @@ int cmd_simulate(int argc, char **argv)
         rc = write_sweep(fp, arm, ws, &o, &sa, locks, noise, seed);
         goto finish;
     }
+    fio_configs *at = NULL;
+    if (a.at_configs && (fio_configs_open(a.at_configs, nj, &at, err) || fio_configs_check(at, NULL, err))) {
+        rc = cli_error("%s", err);   /* checked completely first: bad input writes nothing */
+        fio_configs_close(at);
+        goto finish;
+    }
     print_provenance(fp, "measured peaks", argc, argv, arm);
     if (a.at_configs)
         fprintf(fp, "# arm: %s; configurations of %s seed=%llu noise=%g (relative, normal) families=%s lock=%s\n",
@@ -226,9 +229,7 @@ int cmd_simulate(int argc, char **argv)
     fio_format_locks(locks, nj, lockcol, sizeof lockcol);
 
     ident_sim *sim = ident_sim_new(arm, seed, noise, families, locks);
-    fio_configs *at = NULL;
-    if (!sim) { rc = cli_error("out of memory"); goto finish; }
-    if (a.at_configs && fio_configs_open_stream(a.at_configs, nj, &at, err)) { rc = cli_error("%s", err); ident_sim_free(sim); goto finish; }
+    if (!sim) { rc = cli_error("out of memory"); fio_configs_close(at); goto finish; }
     for (long i = 0; (at || i < nconf) && rc == EXIT_OK; i++) {
         double deg[FLEX_MAX_JOINTS];
         ident_peak pk[FLEX_MAX_COORDS];

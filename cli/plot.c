@@ -688,7 +688,11 @@ int plot_map_figure(plot_dest *dest, const plot_map_spec *m, char *err, size_t e
     for (int i = 0; i < nx * ny; i++)
         if (isfinite(m->z[i])) { zmin = fmin(zmin, m->z[i]); zmax = fmax(zmax, m->z[i]); }
     const char *what = dest->out ? cli_out_name(dest->out) : "picture";
-    if (nx < 2 || ny < 2 || !isfinite(zmin)) { snprintf(err, errlen, "%s: nothing to map", what); return -1; }
+    /* an axis without extent would be PLplot's warning on stderr, not a picture */
+    if (nx < 2 || ny < 2 || !isfinite(zmin) || !(m->x[0] != m->x[nx - 1]) || !(m->y[0] != m->y[ny - 1])) {
+        snprintf(err, errlen, "%s: nothing to map", what);
+        return -1;
+    }
     if (zmax - zmin < 1e-12 * fmax(1, fabs(zmax))) { zmin -= 0.5; zmax += 0.5; }
     /* the grid as PLplot takes it: a row pointer per x */
     PLFLT *cells = malloc((size_t)nx * (size_t)ny * sizeof *cells), **grid = malloc((size_t)nx * sizeof *grid);

@@ -93,8 +93,9 @@ fio_status fio_read_campaign(const char *path, int njoints, fio_test **tests, in
         /* a manifest on standard input names sweeps relative to the working directory */
         fio_resolve(strcmp(path, "-") ? path : "./-", buf, x->sweep, sizeof x->sweep);
         for (int j = 0; j < njoints; j++)
-            if (fio_parse_double(csvr_field(in, col_theta[j]), &x->deg[j])) {
-                st = bad(in, msg, "theta%d_deg \"%.40s\" is not a finite number", j + 1, csvr_field(in, col_theta[j]));
+            if (fio_parse_angle(csvr_field(in, col_theta[j]), &x->deg[j])) {
+                st = bad(in, msg, "theta%d_deg \"%.40s\" is not a finite number of degrees (at most 1e9)", j + 1,
+                         csvr_field(in, col_theta[j]));
                 goto done;
             }
         if (fio_parse_locks(csvr_field(in, c_lock), njoints, &x->locks, why, sizeof why)) { st = bad(in, msg, "lock %s", why); goto done; }

@@ -92,11 +92,24 @@ int fio_configs_next(fio_configs *c, const char **id, double *deg, unsigned *loc
     *id = csvr_field(in, c->cid);
     if (!**id) { return fio_at(msg, FIO_ESYNTAX, p, line, "empty config id"); }
     for (int j = 0; j < c->njoints; j++)
-        if (fio_parse_double(csvr_field(in, c->col[j]), &deg[j]))
-            return fio_at(msg, FIO_ESYNTAX, p, line, "theta%d_deg \"%.40s\" is not a finite number", j + 1,
-                          csvr_field(in, c->col[j]));
+        if (fio_parse_angle(csvr_field(in, c->col[j]), &deg[j]))
+            return fio_at(msg, FIO_ESYNTAX, p, line, "theta%d_deg \"%.40s\" is not a finite number of degrees (at most 1e9)",
+                          j + 1, csvr_field(in, c->col[j]));
     *locks = 0;
     if (c->clock >= 0 && fio_parse_locks(csvr_field(in, c->clock), c->njoints, locks, err, sizeof err))
         return fio_at(msg, FIO_ESYNTAX, p, line, "lock %s", err);
     return 1;
+}
+
+fio_status fio_configs_check(fio_configs *c, long *nrows, char *msg)
+{
+    const char *id;
+    double deg[FLEX_MAX_JOINTS];
+    unsigned locks;
+    long n = 0;
+    int got;
+    while ((got = fio_configs_next(c, &id, deg, &locks, msg)) == 1) n++;
+    if (got < 0) return (fio_status)got;
+    if (nrows) *nrows = n;
+    return fio_configs_rewind(c, msg);
 }

@@ -41,7 +41,10 @@ enum {
     IDENT_ERRLEN = 4608,               /* message buffers: room for a whole path and a line */
     IDENT_MAX_FREE = 16,               /* free parameters of a fit */
     IDENT_MAX_PEAKS_PER_CONFIG = 64,   /* measured peaks of one configuration */
-    IDENT_IDLEN = 64                   /* configuration ids, including the NUL */
+    IDENT_IDLEN = 64,                  /* configuration ids, including the NUL */
+    IDENT_MAX_STARTS = 100000,         /* starts of a search (ident_fit_set_starts); the fit
+                                          specification and the command line take the same */
+    IDENT_MAX_MAXEVAL = 100000000      /* objective evaluations per local search */
 };
 
 /* ---------------------------------------------------------------- threads */
@@ -58,6 +61,11 @@ void ident_share(int n, int parts, int b, int *lo, int *hi);
  * others (worker 0 .. threads-1: an index for the caller's per-thread resources), then wait.
  * A thread that cannot be started leaves its blocks to the others. */
 void ident_run_blocks(int threads, int nblocks, void (*job)(void *ctx, int block, int worker), void *ctx);
+
+/* Measured frequencies and sigmas beyond 1e50 are refused, as the model refuses parameter
+ * values beyond it: nothing physical is that large, and a value within it stays finite
+ * through every unit conversion and squared residual. */
+#define IDENT_FREQ_MAX 1e50
 
 /* ---------------------------------------------------------------- units */
 
@@ -107,8 +115,9 @@ ident_status ident_data_set_source(ident_data *d, const char *source, const char
  * before, an empty one, one longer than IDENT_IDLEN - 1 or non-finite angles. */
 ident_status ident_data_add_config(ident_data *d, const char *id, const double *deg, unsigned locks,
                                    int line, int *index);
-/* A peak of configuration `config`. Checked: freq > 0 and finite, sigma >= 1e-10 freq (or 0),
- * family t, r, 0 or x, pin in 0..FLEX_MAX_COORDS, at most IDENT_MAX_PEAKS_PER_CONFIG. */
+/* A peak of configuration `config`. Checked: 0 < freq <= IDENT_FREQ_MAX, sigma 0 or from
+ * 1e-10 freq to IDENT_FREQ_MAX, family t, r, 0 or x, pin in 0..FLEX_MAX_COORDS, at most
+ * IDENT_MAX_PEAKS_PER_CONFIG. */
 ident_status ident_data_add_peak(ident_data *d, int config, const ident_peak *p);
 /* A copy without configuration `config` (leave-one-out); NULL on allocation failure. */
 ident_data *ident_data_without(const ident_data *d, int config);
@@ -205,7 +214,9 @@ typedef struct {
 } ident_summary;
 
 /* Residuals of every peak (res[npeaks], may be NULL) with the arm's current parameters, default
- * loss and unpaired cost. IDENT_EMODEL with a message when the model fails somewhere. */
+ * loss and unpaired cost. IDENT_EMODEL with a message when the model fails somewhere;
+ * IDENT_EVALUE ("SOURCE:LINE: ...") for a peak beyond IDENT_FREQ_MAX in model units at the
+ * arm's omega. */
 ident_status ident_residuals(const flex_arm *arm, const ident_data *d, ident_residual *res,
                              ident_summary *sum, char *msg);
 
@@ -288,7 +299,10 @@ int ident_algorithm_known(const char *name);
  * methods). IDENT_EVALUE when the values make no physical arm. */
 ident_status ident_fit_cost(ident_fit *f, const double *values, double *cost, double *grad);
 
-/* Run: the same settings and seed give the same answer whatever the threads. */
+/* Run: the same settings and seed give the same answer whatever the threads. Before any
+ * search, IDENT_EVALUE ("SOURCE:LINE: ...") for a peak that would be beyond IDENT_FREQ_MAX in
+ * model units at the smallest omega the fit may try (its lower bound when omega is free);
+ * ident_fit_evaluate and ident_fit_cost check the same. */
 ident_status ident_fit_run(ident_fit *f);
 /* No search: the results (residuals, statistics, diagnosis) at the initial values, as a run
  * would give them there (0 starts): to judge or predict with a calibration made elsewhere. */
