@@ -60,6 +60,7 @@ static const double NEIGHBOUR_HALFWIDTHS = 10;  /* a candidate this close is fit
 static const double WEIGHT_FLOOR = 0.01;    /* noise scale at least 1% of the band's largest |H| */
 static const double NOISE_FLOOR = 0.005;    /* misfit below 0.5% (relative) is always a good fit */
 static const double TWO_MODE_ALPHA = 1e-3;  /* F-test level for a second mode */
+static const double TAIL_BEND = 1e-3;       /* a neighbour bending this much is fitted jointly */
 /* sigma is never below this (relative): on a noise-free sweep the residual-scaled covariance
  * sees only the local model's own misfit (the tails of the modes outside the band), and the
  * estimate's error, up to 1e-5 in the study, is then several of those sigmas */
@@ -347,10 +348,16 @@ static double fit_quality(double misfit, double noise)
 /* Quality of mode r of a fit (docs/peaks.md): its misfit against the noise; how much of the
  * response at its own frequency the mode makes (at least half of |mode| + |rest|), without
  * being cancelled by the rest (|mode| at most twice the response: two large poles of opposite
- * residues standing in for a smooth curve); and 0 outside the band or on the search's bounds. */
+ * residues standing in for a smooth curve); and 0 outside the band, on the search's bounds or
+ * narrower than the band's sampling. */
 static double modal_quality(const estimator *e, const pf_fit *f, int r, const pf_band *b, double misfit)
 {
     if (f->at_bound || !(f->w[r] >= b->u[0] && f->w[r] <= b->u[b->n - 1])) return 0;
+    /* a pole whose half-power width is below the spacing of the points about it rests on one
+     * point: a noise spike that a free second pole of a wide band can always find */
+    int k = 1;
+    while (k < b->n - 1 && b->u[k] < f->w[r]) k++;
+    if (2 * f->z[r] * f->w[r] < b->u[k] - b->u[k - 1]) return 0;
     double complex h = pf_model(f, f->w[r]), m = pf_mode_term(f, r, f->w[r]);
     if (!(cabs(m) > 0) || !isfinite(cabs(h))) return 0;
     double share = cabs(m) / (cabs(m) + cabs(h - m)), uncancelled = 2 * cabs(h) / cabs(m);
@@ -404,6 +411,52 @@ static int significant(double rss1, int p1, double rss2, int p2, int n)
 
 static double misfit_of(const pf_fit *f) { return sqrt(f->rss / (f->nres - f->npar)); }
 
+/* How far the tail of neighbouring candidate n bends across the one-mode band of candidate c
+ * (half-width B = BAND_HALFWIDTHS zeta0) beyond what the residual terms c + e / s^2 follow,
+ * relative to c's response: a mode of peak |H_n| and damping zeta at distance d (in ln f) has a
+ * tail |H_n| zeta / d there, and c + e / s^2 matches its level and slope but not its curvature,
+ * which leaves about (B / d)^2 of it. The neighbour's damping is taken as c's. */
+static double tail_bend(const ident_sweep *s, const candidate *c, const candidate *n, double zeta0)
+{
+    double d = fabs(log(s->freq[n->index] / s->freq[c->index])), b = BAND_HALFWIDTHS * zeta0;
+    if (!(d > 0) || !(s->mag[c->index] > 0)) return 0;
+    return s->mag[n->index] / s->mag[c->index] * zeta0 * b * b / (d * d * d);
+}
+
+/* The one- and two-mode fits of a loaded band: one mode from the candidate's own fit; two modes
+ * from the neighbour's top (when there is one), the one mode split in two about its bandwidth,
+ * a second mode where the one-mode fit misses most, and a previous two-mode fit. 1 when both
+ * were found. */
+static int fit_pair(estimator *e, const pf_band *band, const pf_fit *f1, double neighbour, double zeta0,
+                    const pf_fit *prior, pf_fit *one, pf_fit *two)
+{
+    pf_fit t;
+    memset(one, 0, sizeof *one);
+    memset(two, 0, sizeof *two);
+    if (pf_fit_modes(e->ws, band, 1, f1->w, f1->z, one)) return 0;
+    double zs = fmax(one->z[0], 1e-3);
+    double ws2[4][2] = { { one->w[0], neighbour }, { one->w[0] * (1 - zs), one->w[0] * (1 + zs) }, { one->w[0], 1 },
+                         { 1, 1 } };
+    double zs2[4][2] = { { one->z[0], zeta0 }, { zs / 2, zs / 2 }, { one->z[0], one->z[0] }, { 1, 1 } };
+    double worst = -1;
+    for (int k = 0; k < band->n; k++) {
+        double r = cabs(band->y[k] - pf_model(one, band->u[k])) * band->g[k];
+        if (r > worst) { worst = r; ws2[2][1] = band->u[k]; }
+    }
+    int nst = 3;
+    if (prior) {
+        for (int r = 0; r < 2; r++) { ws2[3][r] = prior->w[r]; zs2[3][r] = prior->z[r]; }
+        nst = 4;
+    }
+    int have = 0;
+    for (int st = isfinite(neighbour) ? 0 : 1; st < nst; st++) {
+        memset(&t, 0, sizeof t);
+        if (pf_fit_modes(e->ws, band, 2, ws2[st], zs2[st], &t)) continue;
+        if (!have || t.rss < two->rss) { *two = t; have = 1; }
+    }
+    return have;
+}
+
 /* The two-mode fit of a candidate: a band twice as wide as the one-mode band, or reaching across
  * a neighbouring candidate within NEIGHBOUR_HALFWIDTHS (to that one's far saddle), so that two
  * modes in two peaks are fitted together as well as two modes in one. Adds both peaks and returns 1 when
@@ -420,40 +473,56 @@ static int two_mode(estimator *e, const candidate *c, const candidate *prev, con
     double nlo = fc * exp(-NEIGHBOUR_HALFWIDTHS * zeta0), nhi = fc * exp(NEIGHBOUR_HALFWIDTHS * zeta0);
     int lo_lim = c->left >= 0 ? c->left : c->seg_lo, hi_lim = c->right >= 0 ? c->right : c->seg_hi;
     int dn = next ? next->index - c->index : -1, dp = prev ? c->index - prev->index : -1;
-    if (next && s->freq[next->index] <= nhi && (!prev || s->freq[prev->index] < nlo || dn <= dp)) {
+    int near_next = next && s->freq[next->index] <= nhi, near_prev = prev && s->freq[prev->index] >= nlo;
+    int use_next = near_next && (!near_prev || dn <= dp), use_prev = !use_next && near_prev;
+    if (!near_next && !near_prev) {
+        /* further away, a neighbour whose tail bends across the band more than the residual
+         * terms can follow */
+        double bn = next ? tail_bend(s, c, next, zeta0) : 0, bp = prev ? tail_bend(s, c, prev, zeta0) : 0;
+        use_next = bn >= TAIL_BEND && bn >= bp;
+        use_prev = !use_next && bp >= TAIL_BEND;
+    }
+    if (use_next) {
         neighbour = s->freq[next->index] / fc;
         hi_lim = next->right >= 0 ? next->right : next->seg_hi;
         fhi = s->freq[next->index] * exp(BAND_HALFWIDTHS * zeta0);
-    } else if (prev && s->freq[prev->index] >= nlo) {
+    } else if (use_prev) {
         neighbour = s->freq[prev->index] / fc;
         lo_lim = prev->left >= 0 ? prev->left : prev->seg_lo;
         flo = s->freq[prev->index] * exp(-BAND_HALFWIDTHS * zeta0);
     }
-    int first, n = fit_band(e, c->index, flo, fhi, lo_lim, hi_lim, MIN_FIT2_POINTS, &first);
+    pf_fit one, two, prior;
+    int first, n, have_prior = 0;
+    pf_band band;
+    if (!isfinite(neighbour)) {
+        /* a mode on the candidate's flank within NEIGHBOUR_HALFWIDTHS that makes no peak of its
+         * own (a weak mode beside a strong one): searched in a band that wide; when the search
+         * finds it as a resonance beyond the two-mode band, that band is extended over its own */
+        double reach = NEIGHBOUR_HALFWIDTHS * zeta0;
+        n = fit_band(e, c->index, fc * exp(-reach), fc * exp(reach), lo_lim, hi_lim, MIN_FIT2_POINTS, &first);
+        if (n >= MIN_FIT2_POINTS) {
+            band = load_band(e, first, n, fc, scale);
+            if (fit_pair(e, &band, f1, neighbour, zeta0, NULL, &one, &two) &&
+                significant(one.rss, one.npar, two.rss, two.npar, 2 * band.n)) {
+                double mis = misfit_of(&two);
+                for (int r = 0; r < 2; r++) {
+                    double fr = two.w[r] * fc, rlo = fr * exp(-BAND_HALFWIDTHS * zeta0), rhi = fr * exp(BAND_HALFWIDTHS * zeta0);
+                    if ((rlo < flo || rhi > fhi) && modal_quality(e, &two, r, &band, mis) >= e->o->min_quality) {
+                        flo = fmin(flo, rlo);
+                        fhi = fmax(fhi, rhi);
+                        prior = two;
+                        have_prior = 1;
+                    }
+                }
+            }
+        }
+    }
+    n = fit_band(e, c->index, flo, fhi, lo_lim, hi_lim, MIN_FIT2_POINTS, &first);
     if (n < MIN_FIT2_POINTS) return 0;
-    pf_band band = load_band(e, first, n, fc, scale);
+    band = load_band(e, first, n, fc, scale);
+    if (!fit_pair(e, &band, f1, neighbour, zeta0, have_prior ? &prior : NULL, &one, &two)) return 0;
     n = band.n;
-    pf_fit one, two, t;
-    memset(&one, 0, sizeof one);
-    memset(&two, 0, sizeof two);
-    if (pf_fit_modes(e->ws, &band, 1, f1->w, f1->z, &one)) return 0;
-    /* starts: the neighbour's top; the one mode split in two about its bandwidth; a second mode
-     * where the one-mode fit misses most */
-    double zs = fmax(one.z[0], 1e-3);
-    double ws2[3][2] = { { one.w[0], neighbour }, { one.w[0] * (1 - zs), one.w[0] * (1 + zs) }, { one.w[0], 1 } };
-    double zs2[3][2] = { { one.z[0], zeta0 }, { zs / 2, zs / 2 }, { one.z[0], one.z[0] } };
-    double worst = -1;
-    for (int k = 0; k < n; k++) {
-        double r = cabs(e->y[k] - pf_model(&one, e->u[k])) * e->g[k];
-        if (r > worst) { worst = r; ws2[2][1] = e->u[k]; }
-    }
-    int have = 0;
-    for (int st = isfinite(neighbour) ? 0 : 1; st < 3; st++) {
-        memset(&t, 0, sizeof t);
-        if (pf_fit_modes(e->ws, &band, 2, ws2[st], zs2[st], &t)) continue;
-        if (!have || t.rss < two.rss) { two = t; have = 1; }
-    }
-    if (!have || !significant(one.rss, one.npar, two.rss, two.npar, 2 * n)) return 0;
+    if (!significant(one.rss, one.npar, two.rss, two.npar, 2 * n)) return 0;
     double q[2], mis = misfit_of(&two);
     for (int r = 0; r < 2; r++) q[r] = modal_quality(e, &two, r, &band, mis);
     /* both poles must be resonances of the band (not a second pole standing in for a residual),
