@@ -33,6 +33,11 @@ static const study_case PEAK_CASES[] = {
     /* modes at 10 and 30 with a residual making a hump between two antiresonances near 22
      * (half-power width about 0.13 at zeta 0.015): the hump must not be a peak */
     { "shoulder", 2, 2, { 10, 30 }, { 1, -1 }, 0.007, 0, 5, 40, { 0, 0 } },
+    /* a weak mode 9% below a strong one of the opposite residue (its own peak 8 dB higher),
+     * an antiresonance 5% below the weak mode: the strong mode stands 27-39 dB above its
+     * saddles, the weak one 8 dB at zeta 0.005, 3 dB at 0.01 and makes no maximum at all at
+     * 0.02 (the demo campaign's tests t04 and t12) */
+    { "weak9%", 2, 2, { 10, 10.9 }, { 1, -3 }, 0, 0, 7, 14, { 0, 0 } },
 };
 
 static inline double complex case_response(const study_case *c, double zeta, double f)

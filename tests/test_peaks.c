@@ -1,7 +1,7 @@
 /* test_peaks.c: the peak estimator through ident.h (docs/peaks.md), on closed-form responses
  * with known truth (peak_cases.h): a single mode recovered to the optimizer's precision without
  * noise, two modes 3% apart both found, the shoulder between two antiresonances rejected, a
- * mode next to an antiresonance within its stated bias, either sign convention of the phase and
+ * weak mode 9% below a strong one kept, a mode next to an antiresonance within its stated bias, either sign convention of the phase and
  * a constant phase taken as none, sigma that covers the error on seeded noisy sweeps, the magnitude-only method identical to the straightforward walk it replaced,
  * a 1M-point plateau in well under a second (issue 12), the band and excluded ranges, the
  * checks of the settings and the sweep, and the local fit's covariance (its analytic Jacobian)
@@ -174,6 +174,47 @@ static void test_shoulder_rejected(void **state)
             EXPECT(shoulder == 1, "%d shoulder candidates kept, expected 1", shoulder);
             ident_sweep_free(s);
         }
+    end_test();
+}
+
+/* ---------------------------------------------------------------- a weak mode beside a strong one */
+
+static void test_weak_neighbour(void **state)
+{
+    (void)state;
+    /* a mode at 10 (residue 1) 9% below one at 10.9 (residue -3), as in the demo campaign's
+     * tests t04 and t12. At zeta 0.005 the weak mode is a candidate of its own 17 half-widths
+     * from the strong one, whose tail bends across its band more than the residual terms follow
+     * (the one-mode fit was biased by 6 sigma without noise); at 0.01 it stands 3 dB above its
+     * saddle, no candidate, and lies beyond the strong one's two-mode band: it was missed. Both
+     * modes must be kept, within their sigmas of the truth, with sigmas no wider than a few times
+     * those of the study (tests/peak_study.c: 3e-5 to 4e-4 relative). */
+    const study_case *c = find_case("weak9%");
+    static const double ZETAS[] = { 0.005, 0.01, 0.02 }, NOISES[] = { 0, 0.01, 0.03 };
+    for (size_t zi = 0; zi < sizeof ZETAS / sizeof ZETAS[0]; zi++)
+        for (size_t ni = 0; ni < sizeof NOISES / sizeof NOISES[0]; ni++)
+            for (int seed = 1; seed <= (NOISES[ni] > 0 ? 5 : 1); seed++) {
+                double zeta = ZETAS[zi], noise = NOISES[ni];
+                set_ctx("modes 10 and 10.9, zeta %g, noise %g, seed %d", zeta, noise, seed);
+                ident_sweep *s = make_sweep(c, zeta, noise, (unsigned long long)seed);
+                assert_non_null(s);
+                ident_found_peak found[MAX_FOUND];
+                int n = estimate(s, 1, found);
+                EXPECT(n == 2, "%d peaks, expected 2", n);
+                for (int m = 0; m < 2; m++) {
+                    const ident_found_peak *p = near_peak(found, n, c->f[m], 0.02);
+                    EXPECT(p != NULL, "no peak near %g", c->f[m]);
+                    if (!p) continue;
+                    double err = fabs(p->freq - c->f[m]), tol = noise > 0 ? 4 * p->sigma : 5e-5 * c->f[m];
+                    EXPECT(p->quality >= 0.5, "mode %g: quality %g", c->f[m], p->quality);
+                    EXPECT(err <= tol, "mode %g found at %.8g (sigma %.3g, tolerance %.3g)", c->f[m], p->freq, p->sigma,
+                           tol);
+                    EXPECT(p->sigma <= (noise > 0 ? 1e-3 : 2e-5) * c->f[m], "mode %g: sigma %.3g", c->f[m], p->sigma);
+                    EXPECT(fabs(p->zeta_fit / zeta - 1) < (noise > 0 ? 0.2 : 0.01), "mode %g: zeta_fit %g, true %g",
+                           c->f[m], p->zeta_fit, zeta);
+                }
+                ident_sweep_free(s);
+            }
     end_test();
 }
 
@@ -612,7 +653,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_single_mode_exact),   cmocka_unit_test(test_two_close_modes),
-        cmocka_unit_test(test_shoulder_rejected),   cmocka_unit_test(test_near_zero),
+        cmocka_unit_test(test_shoulder_rejected),   cmocka_unit_test(test_weak_neighbour),
+        cmocka_unit_test(test_near_zero),
         cmocka_unit_test(test_sigma_coverage),      cmocka_unit_test(test_magnitude_unchanged),
         cmocka_unit_test(test_plateau_linear),      cmocka_unit_test(test_band_and_exclusions),
         cmocka_unit_test(test_undersampled),        cmocka_unit_test(test_bad_input),
