@@ -60,7 +60,6 @@ static const double NEIGHBOUR_HALFWIDTHS = 10;  /* a candidate this close is fit
 static const double WEIGHT_FLOOR = 0.01;    /* noise scale at least 1% of the band's largest |H| */
 static const double NOISE_FLOOR = 0.005;    /* misfit below 0.5% (relative) is always a good fit */
 static const double TWO_MODE_ALPHA = 1e-3;  /* F-test level for a second mode */
-static const double TAIL_BEND = 1e-3;       /* a neighbour bending this much is fitted jointly */
 /* sigma is never below this (relative): on a noise-free sweep the residual-scaled covariance
  * sees only the local model's own misfit (the tails of the modes outside the band), and the
  * estimate's error, up to 1e-5 in the study, is then several of those sigmas */
@@ -411,18 +410,6 @@ static int significant(double rss1, int p1, double rss2, int p2, int n)
 
 static double misfit_of(const pf_fit *f) { return sqrt(f->rss / (f->nres - f->npar)); }
 
-/* How far the tail of neighbouring candidate n bends across the one-mode band of candidate c
- * (half-width B = BAND_HALFWIDTHS zeta0) beyond what the residual terms c + e / s^2 follow,
- * relative to c's response: a mode of peak |H_n| and damping zeta at distance d (in ln f) has a
- * tail |H_n| zeta / d there, and c + e / s^2 matches its level and slope but not its curvature,
- * which leaves about (B / d)^2 of it. The neighbour's damping is taken as c's. */
-static double tail_bend(const ident_sweep *s, const candidate *c, const candidate *n, double zeta0)
-{
-    double d = fabs(log(s->freq[n->index] / s->freq[c->index])), b = BAND_HALFWIDTHS * zeta0;
-    if (!(d > 0) || !(s->mag[c->index] > 0)) return 0;
-    return s->mag[n->index] / s->mag[c->index] * zeta0 * b * b / (d * d * d);
-}
-
 /* The one- and two-mode fits of a loaded band: one mode from the candidate's own fit; two modes
  * from the neighbour's top (when there is one), the one mode split in two about its bandwidth,
  * a second mode where the one-mode fit misses most, and a previous two-mode fit. 1 when both
@@ -475,13 +462,6 @@ static int two_mode(estimator *e, const candidate *c, const candidate *prev, con
     int dn = next ? next->index - c->index : -1, dp = prev ? c->index - prev->index : -1;
     int near_next = next && s->freq[next->index] <= nhi, near_prev = prev && s->freq[prev->index] >= nlo;
     int use_next = near_next && (!near_prev || dn <= dp), use_prev = !use_next && near_prev;
-    if (!near_next && !near_prev) {
-        /* further away, a neighbour whose tail bends across the band more than the residual
-         * terms can follow */
-        double bn = next ? tail_bend(s, c, next, zeta0) : 0, bp = prev ? tail_bend(s, c, prev, zeta0) : 0;
-        use_next = bn >= TAIL_BEND && bn >= bp;
-        use_prev = !use_next && bp >= TAIL_BEND;
-    }
     if (use_next) {
         neighbour = s->freq[next->index] / fc;
         hi_lim = next->right >= 0 ? next->right : next->seg_hi;

@@ -20,6 +20,12 @@ typedef struct {
     double sig[4096];
 } tally;
 
+static void put(const char *fmt, int width, double v)
+{
+    if (isfinite(v)) printf(fmt, v);
+    else printf("%*s", width, "-");
+}
+
 static int cmp(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -123,10 +129,16 @@ int main(int argc, char **argv)
                             qsort(ta->sig, (size_t)ta->nsig, sizeof *ta->sig, cmp);
                             med = ta->sig[(int)ta->nsig / 2];
                         }
-                        printf("%-9s %6.3f %5.2f %-9s %4d %7.3f %6.2f %+10.2e %9.2e %9.2e %7.3f %+9.3f\n", c->name, zeta,
-                               noise, method == 0 ? "modal" : "magnitude", m + 1, (double)d / ta->reps,
-                               m == 0 ? (double)extra / nrep : 0.0, mean, sd, med,
-                               ta->nsig > 0 ? ta->cover / ta->nsig : NAN, d ? ta->zsum / d : NAN);
+                        printf("%-9s %6.3f %5.2f %-9s %4d %7.3f %6.2f", c->name, zeta, noise,
+                               method == 0 ? "modal" : "magnitude", m + 1, (double)d / ta->reps,
+                               m == 0 ? (double)extra / nrep : 0.0);
+                        /* a figure with nothing to measure (no detection, one replicate) is "-" */
+                        put(" %+10.2e", 11, mean);
+                        put(" %9.2e", 10, sd);
+                        put(" %9.2e", 10, med);
+                        put(" %7.3f", 8, ta->nsig > 0 ? ta->cover / ta->nsig : NAN);
+                        put(" %+9.3f", 10, d ? ta->zsum / d : NAN);
+                        putchar('\n');
                     }
                     fflush(stdout);
                 }
