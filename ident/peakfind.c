@@ -487,7 +487,11 @@ static int two_mode(estimator *e, const candidate *c, const candidate *prev, con
                 double mis = misfit_of(&two);
                 for (int r = 0; r < 2; r++) {
                     double fr = two.w[r] * fc, rlo = fr * exp(-BAND_HALFWIDTHS * zeta0), rhi = fr * exp(BAND_HALFWIDTHS * zeta0);
-                    if ((rlo < flo || rhi > fhi) && modal_quality(e, &two, r, &band, mis) >= e->o->min_quality) {
+                    /* a pole beyond the search band (a mode further out than its reach) has no
+                     * quality there: the fit over its own band below judges it */
+                    int beyond = !(two.w[r] >= band.u[0] && two.w[r] <= band.u[band.n - 1]) && !two.at_bound &&
+                                 fr >= s->freq[lo_lim] && fr <= s->freq[hi_lim];
+                    if ((rlo < flo || rhi > fhi) && (beyond || modal_quality(e, &two, r, &band, mis) >= e->o->min_quality)) {
                         flo = fmin(flo, rlo);
                         fhi = fmax(fhi, rhi);
                         prior = two;

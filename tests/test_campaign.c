@@ -353,6 +353,10 @@ static void test_demo_campaign(void **state)
         csv_free(&c);
         free(text);
         CHECK(&r, strstr(r.out, "frequencies in Hz") && strstr(r.out, "16 configurations"), "the report's first line");
+        /* every mode the tests show clearly was found (the weak T2 beside a strong T3 in t03,
+         * t04 and t12 included), and the peaks' sigmas are honest: chi-square at the noise */
+        CHECK(&r, strstr(r.out, "that no peak matched: 0\n") != NULL, "demo campaign: a mode the tests show was missed");
+        CHECK(&r, strstr(r.out, "Verdict: good fit") != NULL, "demo campaign: the verdict is not \"good fit\"");
     }
     run_free(&r);
     /* the peaks: every style read; none in the excluded 9.5-9.9 Hz of t02 and t09; none of t15
@@ -375,6 +379,8 @@ static void test_demo_campaign(void **state)
             if (t == 15) CHECK(&r, f <= 11, "t15: a peak at %g Hz beyond its band (0.5-11 Hz)", f);
         }
         for (int t = 1; t <= 16; t++) CHECK(&r, per[t] >= 1, "test t%02d: no peak read from its sweep", t);
+        static const int weak[] = { 3, 4, 12 };   /* T1, the weak T2 and T3 */
+        for (int k = 0; k < 3; k++) CHECK(&r, per[weak[k]] == 3, "test t%02d: %d peaks, want 3", weak[k], per[weak[k]]);
         csv_free(&c);
         free(text);
     }

@@ -184,15 +184,11 @@ static void test_weak_neighbour(void **state)
     (void)state;
     /* a mode at 10 (residue 1) 9% below one at 10.9 (residue -3), as in the demo campaign's
      * tests t04 and t12. At 0.01 it stands 3 dB above its saddle, no candidate, and lies beyond
-     * the strong one's two-mode band: it was missed; the flank search now finds it. At zeta 0.005
-     * it is a candidate of its own 17 half-widths from the strong one, fitted with one mode: the
-     * strong tail's curvature, which the residual terms do not follow, biases it by about 6e-5
-     * relative (docs/peaks.md; 1.7 sigma without noise, well inside the noise from 1% on). A
-     * joint fit of such far neighbours removed that bias but halved the sigmas of comparable
-     * modes 16% apart without making them more accurate (the demo campaign's chi-square rose to
-     * p = 0.02), so it is not done. Both modes must be kept, within their sigmas of the truth,
-     * with sigmas no wider than a few times those of the study (tests/peak_study.c: 3e-5 to 4e-4
-     * relative); without noise, within 5e-5, or the stated 1e-4 bias bound at zeta 0.005. */
+     * the strong one's two-mode band: it was missed; the flank search finds it. At zeta 0.005 it
+     * is a candidate of its own 17 half-widths from the strong one, where the one-mode fit was
+     * biased by 6 sigma without noise; the strong candidate's search reaches it beyond its band.
+     * Both modes must be kept, within their sigmas of the truth, with sigmas no wider than a few
+     * times those of the study (tests/peak_study.c: 3e-5 to 4e-4 relative). */
     const study_case *c = find_case("weak9%");
     static const double ZETAS[] = { 0.005, 0.01, 0.02 }, NOISES[] = { 0, 0.01, 0.03 };
     for (size_t zi = 0; zi < sizeof ZETAS / sizeof ZETAS[0]; zi++)
@@ -209,12 +205,12 @@ static void test_weak_neighbour(void **state)
                     const ident_found_peak *p = near_peak(found, n, c->f[m], 0.02);
                     EXPECT(p != NULL, "no peak near %g", c->f[m]);
                     if (!p) continue;
-                    double err = fabs(p->freq - c->f[m]), tol = noise > 0 ? 4 * p->sigma : (zeta < 0.01 ? 1e-4 : 5e-5) * c->f[m];
+                    double err = fabs(p->freq - c->f[m]), tol = noise > 0 ? 4 * p->sigma : 5e-5 * c->f[m];
                     EXPECT(p->quality >= 0.5, "mode %g: quality %g", c->f[m], p->quality);
                     EXPECT(err <= tol, "mode %g found at %.8g (sigma %.3g, tolerance %.3g)", c->f[m], p->freq, p->sigma,
                            tol);
-                    EXPECT(p->sigma <= (noise > 0 ? 1e-3 : 5e-5) * c->f[m], "mode %g: sigma %.3g", c->f[m], p->sigma);
-                    EXPECT(fabs(p->zeta_fit / zeta - 1) < (noise > 0 ? 0.2 : zeta < 0.01 ? 0.05 : 0.01), "mode %g: zeta_fit %g, true %g",
+                    EXPECT(p->sigma <= (noise > 0 ? 1e-3 : 2e-5) * c->f[m], "mode %g: sigma %.3g", c->f[m], p->sigma);
+                    EXPECT(fabs(p->zeta_fit / zeta - 1) < (noise > 0 ? 0.2 : 0.01), "mode %g: zeta_fit %g, true %g",
                            c->f[m], p->zeta_fit, zeta);
                 }
                 ident_sweep_free(s);
