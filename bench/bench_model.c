@@ -4,12 +4,16 @@
  * the sixteen-joint arm (arms/sixteen_joint.arm); the reduction of one block on the small-block
  * kernels and on LAPACK by block size (where FLEX_SMALL_BLOCK comes from); a 1000-point Bode
  * curve; a 100 x 100 workspace map. Medians of single calls timed one by one, so a busy
- * machine shows in the 90th percentile more than in the median. */
+ * machine shows in the 90th percentile more than in the median. The process stays on the CPU
+ * it starts on: moved between the two cores of this machine, the same loop measured 2.0 or
+ * 2.8 us from run to run. */
+#define _GNU_SOURCE
 #include "flex.h"
 #include "model_helpers.h"
 #include "model_impl.h"
 
 #include <math.h>
+#include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -108,6 +112,13 @@ static flex_arm *load_arm(const char *path)
 
 int main(void)
 {
+    int cpu = sched_getcpu();
+    if (cpu >= 0) {
+        cpu_set_t one;
+        CPU_ZERO(&one);
+        CPU_SET((size_t)cpu, &one);
+        if (sched_setaffinity(0, sizeof one, &one) != 0) fprintf(stderr, "bench_model: not pinned to CPU %d\n", cpu);
+    }
     flex_arm *arm = flex_arm_new();
     if (!arm || flex_arm_read_reference(arm) != FLEX_OK) return 1;
     flex_ws *ws = flex_ws_new(arm);
