@@ -2,7 +2,8 @@
 # install.sh: `make install` into a staging directory (DESTDIR), then what a user of the
 # installed library does: build examples/controller.c against the staged pkg-config file, run
 # it and compare its frequencies with `flexid freq`; link it statically too; look at what the
-# shared library exports (the public API alone) and at its soname; `make uninstall` removes
+# shared library exports (the public API alone), at its soname and at what the program loads at
+# start-up; `make uninstall` removes
 # every file. Uses $BUILD, $CC and $CFLAGS of the make that runs it. Ends "N passed, N failed".
 set -u
 cd "$(dirname "$0")/.." || exit 1
@@ -64,6 +65,14 @@ rc=$?
     "$stage/controller-static" < "$stage/angles" | cmp -s - "$stage/flexid.out"
 check $? "linked statically (pkg-config --static) it gives the same frequencies"
 [ $rc -eq 0 ] || cat "$stage/cc.err"
+
+# what the program loads at start-up (its lean start-up, flexid(1) PERFORMANCE): no PLplot (it
+# is opened on the first picture), no Fortran runtime, no GSL or libcsv shared library (LAPACK
+# too is linked in with LAPACK=static, the default; LAPACK=pkg-config links the system's)
+needed=$(readelf -d "$root/bin/flexid" | sed -n 's/.*NEEDED.*\[\(.*\)\].*/\1/p' | tr '\n' ' ')
+heavy=$(echo "$needed" | tr ' ' '\n' | grep -E 'plplot|gfortran|quadmath|gsl|csv' | tr '\n' ' ')
+[ -n "$needed" ] && [ -z "$heavy" ]
+check $? "the installed program loads only ${needed:-nothing?} at start-up${heavy:+ (also: $heavy)}"
 
 $make -s uninstall BUILD="$build" DESTDIR="$stage" PREFIX=/usr/local > /dev/null 2>&1
 left=$(find "$stage/usr" -type f 2>/dev/null | head -3)
