@@ -3,7 +3,8 @@
 # installed library does: build examples/controller.c against the staged pkg-config file, run
 # it and compare its frequencies with `flexid freq`; link it statically too; look at what the
 # shared library exports (the public API alone), at its soname and at what the program loads at
-# start-up; `make uninstall` removes every file. Uses $BUILD, $CC and $CFLAGS of the make that runs it. Ends "N passed, N failed".
+# start-up; `make uninstall` removes every file. Uses $BUILD, $CC and $CFLAGS of the make that
+# runs it. Ends "N passed, N failed".
 set -u
 cd "$(dirname "$0")/.." || exit 1
 build=${BUILD:-build}
