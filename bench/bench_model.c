@@ -5,8 +5,9 @@
  * kernels and on LAPACK by block size (where FLEX_SMALL_BLOCK comes from); a 1000-point Bode
  * curve; a 100 x 100 workspace map. Medians of single calls timed one by one, so a busy
  * machine shows in the 90th percentile more than in the median. The process stays on the CPU
- * it starts on: moved between the two cores of this machine, the same loop measured 2.0 or
- * 2.8 us from run to run. */
+ * it starts on, so that a migration does not show in the figures; on the 2-core virtual machine
+ * of the README whole runs still measure either about 2.0 or about 2.8 us, pinned or not (the
+ * host's share, not the loop's): run it a few times. */
 #define _GNU_SOURCE
 #include "flex.h"
 #include "model_helpers.h"
