@@ -346,6 +346,39 @@ int cli_parse_long(const char *opt, const char *s, long lo, long hi, long *v)
     return 0;
 }
 
+int cli_parse_report(const char *s, const char **path)
+{
+    size_t n = strlen(s);
+    if (n < 5 || strcmp(s + n - 5, ".html")) return cli_error("--report %s: a report file must end in .html", s);
+    *path = s;
+    return 0;
+}
+
+int cli_parse_loss(const char *s, ident_loss *loss)
+{
+    if (ident_loss_parse(s, loss)) return cli_error("--loss %s: l2, soft_l1, huber or cauchy", s);
+    return 0;
+}
+
+int cli_parse_loss_scale(const char *s, double *scale)
+{
+    if (fio_parse_double(s, scale) || !(*scale > 0)) return cli_error("--loss-scale %s: a positive relative residual", s);
+    return 0;
+}
+
+int cli_parse_cost(const char *opt, const char *s, double *cost)
+{
+    if (fio_parse_double(s, cost) || !(*cost >= 0)) return cli_error("%s %s: a number >= 0", opt, s);
+    return 0;
+}
+
+int cli_parse_db(const char *opt, const char *s, int above_zero, double *db)
+{
+    if (fio_parse_double(s, db) || !(*db >= 0) || *db > 400 || (above_zero && !(*db > 0)))
+        return cli_error("%s %s: a number of dB, %s400", opt, s, above_zero ? "above 0, at most " : "0 to ");
+    return 0;
+}
+
 double cli_unit_factor(const cli_model_opts *o, const flex_arm *arm)
 {
     return ident_unit_factor(o->unit, flex_arm_omega(arm));

@@ -78,6 +78,14 @@ int cli_parse_angles(const char *s, int njoints, double *deg, char *err, size_t 
 int cli_parse_input(const char *s, int njoints, int *joint, char *err, size_t errlen);
 /* An integer option from lo to hi; 0 ok, else EXIT_USAGE after a message naming opt. */
 int cli_parse_long(const char *opt, const char *s, long lo, long hi, long *v);
+/* Options several commands take, one parser each so that each has one range and one message;
+ * 0 ok, else EXIT_USAGE after a message naming the option. */
+int cli_parse_report(const char *s, const char **path);   /* --report: a file name ending in .html */
+int cli_parse_loss(const char *s, ident_loss *loss);      /* --loss: l2, soft_l1, huber, cauchy */
+int cli_parse_loss_scale(const char *s, double *scale);   /* --loss-scale: above 0 */
+int cli_parse_cost(const char *opt, const char *s, double *cost);   /* --unpaired-cost, --missed-cost: >= 0 */
+/* --prominence (above 0), --visible-db, --clear-db (0 or more): dB, at most 400 */
+int cli_parse_db(const char *opt, const char *s, int above_zero, double *db);
 /* Multiplier from model frequency units to --unit, and the unit's label ("Hz"). */
 double cli_unit_factor(const cli_model_opts *o, const flex_arm *arm);
 const char *cli_unit_label(const cli_model_opts *o);

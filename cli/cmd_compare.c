@@ -70,27 +70,12 @@ static int compare_option(void *ctx, int id, const char *arg)
         if (cli_parse_long("--threads", arg, 1, 64, &v)) return EXIT_USAGE;
         a->threads = (int)v;
         return 0;
-    case OPT_LOSS:
-        if (ident_loss_parse(arg, &a->loss)) return cli_error("--loss %s: l2, soft_l1, huber or cauchy", arg);
-        return 0;
-    case OPT_LOSS_SCALE:
-        if (fio_parse_double(arg, &a->loss_scale) || !(a->loss_scale > 0))
-            return cli_error("--loss-scale %s: a positive relative residual", arg);
-        return 0;
-    case OPT_UNPAIRED:
-        if (fio_parse_double(arg, &a->unpaired) || !(a->unpaired >= 0)) return cli_error("--unpaired-cost %s: a number >= 0", arg);
-        return 0;
+    case OPT_LOSS: return cli_parse_loss(arg, &a->loss);
+    case OPT_LOSS_SCALE: return cli_parse_loss_scale(arg, &a->loss_scale);
+    case OPT_UNPAIRED: return cli_parse_cost("--unpaired-cost", arg, &a->unpaired);
     case OPT_CAMPAIGN: a->campaign = arg; return 0;
-    case OPT_PROMINENCE:
-        if (fio_parse_double(arg, &a->prominence) || !(a->prominence > 0) || a->prominence > 400)
-            return cli_error("--prominence %s: a number of dB, above 0, at most 400", arg);
-        return 0;
-    case OPT_REPORT: {
-        size_t n = strlen(arg);
-        if (n < 5 || strcmp(arg + n - 5, ".html")) return cli_error("--report %s: a report file must end in .html", arg);
-        a->report = arg;
-        return 0;
-    }
+    case OPT_PROMINENCE: return cli_parse_db("--prominence", arg, 1, &a->prominence);
+    case OPT_REPORT: return cli_parse_report(arg, &a->report);
     }
     return EXIT_USAGE;
 }

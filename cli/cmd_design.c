@@ -70,12 +70,7 @@ static int design_option(void *ctx, int id, const char *arg)
         return 0;
     case OPT_AGAINST: a->against = arg; return 0;
     case OPT_OUT: a->out = arg; return 0;
-    case OPT_REPORT: {
-        size_t n = strlen(arg);
-        if (n < 5 || strcmp(arg + n - 5, ".html")) return cli_error("--report %s: a report file must end in .html", arg);
-        a->report = arg;
-        return 0;
-    }
+    case OPT_REPORT: return cli_parse_report(arg, &a->report);
     }
     return EXIT_USAGE;
 }

@@ -175,41 +175,20 @@ static int fit_option(void *ctx, int id, const char *arg)
         if (plot_check_path(arg, err, sizeof err)) return cli_error("--plot %s", err);
         a->plot = arg;
         return 0;
-    case OPT_LOSS:
-        if (ident_loss_parse(arg, &a->loss)) return cli_error("--loss %s: l2, soft_l1, huber or cauchy", arg);
-        return 0;
-    case OPT_LOSS_SCALE:
-        if (fio_parse_double(arg, &a->loss_scale) || !(a->loss_scale > 0))
-            return cli_error("--loss-scale %s: a positive relative residual", arg);
-        return 0;
-    case OPT_UNPAIRED:
-        if (fio_parse_double(arg, &a->unpaired) || !(a->unpaired >= 0))
-            return cli_error("--unpaired-cost %s: a number >= 0", arg);
-        return 0;
-    case OPT_REPORT:
-        if (!ends_with(arg, ".html")) return cli_error("--report %s: a report file must end in .html", arg);
-        a->report = arg;
-        return 0;
+    case OPT_LOSS: return cli_parse_loss(arg, &a->loss);
+    case OPT_LOSS_SCALE: return cli_parse_loss_scale(arg, &a->loss_scale);
+    case OPT_UNPAIRED: return cli_parse_cost("--unpaired-cost", arg, &a->unpaired);
+    case OPT_REPORT: return cli_parse_report(arg, &a->report);
     case OPT_PROFILE: a->profile = 1; return 0;
     case OPT_EVALUATE: a->evaluate = 1; return 0;
     case OPT_BOOTSTRAP: return cli_parse_long("--bootstrap", arg, 2, 100000, &a->bootstrap);
     case OPT_CAMPAIGN: a->campaign = arg; return 0;
     case OPT_CONFIGS_OUT: a->configs_out = arg; return 0;
     case OPT_ARM_OUT: a->arm_out = arg; return 0;
-    case OPT_VISIBLE:
-    case OPT_CLEAR:
-    case OPT_PROMINENCE: {
-        double db;
-        const char *name = id == OPT_VISIBLE ? "--visible-db" : id == OPT_CLEAR ? "--clear-db" : "--prominence";
-        if (fio_parse_double(arg, &db) || !(db >= 0) || db > 400 || (id == OPT_PROMINENCE && !(db > 0)))
-            return cli_error("%s %s: a number of dB, %s400", name, arg, id == OPT_PROMINENCE ? "above 0, at most " : "0 to ");
-        *(id == OPT_VISIBLE ? &a->visible_db : id == OPT_CLEAR ? &a->clear_db : &a->prominence) = db;
-        return 0;
-    }
-    case OPT_MISSED:
-        if (fio_parse_double(arg, &a->missed_cost) || !(a->missed_cost >= 0))
-            return cli_error("--missed-cost %s: a number >= 0", arg);
-        return 0;
+    case OPT_VISIBLE: return cli_parse_db("--visible-db", arg, 0, &a->visible_db);
+    case OPT_CLEAR: return cli_parse_db("--clear-db", arg, 0, &a->clear_db);
+    case OPT_PROMINENCE: return cli_parse_db("--prominence", arg, 1, &a->prominence);
+    case OPT_MISSED: return cli_parse_cost("--missed-cost", arg, &a->missed_cost);
     }
     return EXIT_USAGE;
 }

@@ -69,10 +69,7 @@ static int peaks_option(void *ctx, int id, const char *arg)
         return 0;
     case OPT_CAMPAIGN: a->campaign = arg; return 0;
     case OPT_OUT: a->out = arg; return 0;
-    case OPT_PROMINENCE:
-        if (fio_parse_double(arg, &a->prominence) || !(a->prominence > 0))
-            return cli_error("--prominence %s: a positive number of dB", arg);
-        return 0;
+    case OPT_PROMINENCE: return cli_parse_db("--prominence", arg, 1, &a->prominence);
     case OPT_MIN_QUALITY:
         if (fio_parse_double(arg, &a->min_quality) || !(a->min_quality >= 0 && a->min_quality <= 1))
             return cli_error("--min-quality %s: a number from 0 to 1", arg);

@@ -49,6 +49,18 @@ static void head_cells(FILE *fp, const char *const *names, int n)
     fputs("</tr>\n", fp);
 }
 
+/* One header cell per fitted parameter, named. */
+static void param_heads(FILE *fp, const ident_fit *f, int nf)
+{
+    for (int j = 0; j < nf; j++) {
+        ident_param p;
+        ident_fit_param(f, j, &p);
+        fputs("<th>", fp);
+        html_text(fp, p.name);
+        fputs("</th>", fp);
+    }
+}
+
 /* A drawn picture (d->svg) as a figure with its caption; the picture is freed. */
 static int put_figure(page *pg, plot_dest *d, const char *label, const char *caption)
 {
@@ -434,13 +446,7 @@ static void fit_minima(page *pg, const ident_fit *f, const ident_fit_summary *s)
     html_text(fp, fit_likelihood_formula(f));
     fputs(". A ratio of at least 0.05 means the data cannot reject that minimum.</p>\n<table>\n<tr><th>minimum</th>"
           "<th>starts</th><th>cost</th><th>RMS</th><th>likelihood ratio</th>", fp);
-    for (int j = 0; j < nf; j++) {
-        ident_param p;
-        ident_fit_param(f, j, &p);
-        fputs("<th>", fp);
-        html_text(fp, p.name);
-        fputs("</th>", fp);
-    }
+    param_heads(fp, f, nf);
     fputs("</tr>\n", fp);
     for (int b = 0; b < nb; b++) {
         ident_basin bs;
@@ -469,13 +475,7 @@ static void fit_cv(page *pg, const ident_fit *f, const ident_data *d)
           "cannot pair counts as a 100% residual.</p>\n<table>\n<tr><th class=\"l\">config</th><th>peaks</th>"
           "<th>RMS in the fit</th><th>RMS left out</th><th>unpaired</th>", fp);
     int nf = ident_fit_nfree(f);
-    for (int j = 0; j < nf; j++) {
-        ident_param p;
-        ident_fit_param(f, j, &p);
-        fputs("<th>", fp);
-        html_text(fp, p.name);
-        fputs("</th>", fp);
-    }
+    param_heads(fp, f, nf);
     fputs("</tr>\n", fp);
     for (int c = 0; c < ident_data_nconfigs(d); c++) {
         ident_config cf;
@@ -530,13 +530,7 @@ static int fit_identifiability(page *pg, const ident_fit *f, const ident_fit_sum
                       "negative; beyond 0.95 the data trade one parameter against the other."))
         return -1;
     fputs("<table>\n<tr><th></th>", fp);
-    for (int j = 0; j < nf; j++) {
-        ident_param p;
-        ident_fit_param(f, j, &p);
-        fputs("<th>", fp);
-        html_text(fp, p.name);
-        fputs("</th>", fp);
-    }
+    param_heads(fp, f, nf);
     fputs("</tr>\n", fp);
     for (int i = 0; i < nf; i++) {
         ident_param p;

@@ -231,18 +231,23 @@ ident_status ident_data_copy_config(ident_data *dst, const ident_data *src, int 
     return st;
 }
 
+/* Configuration c of src with its peaks, added to dst. */
+static ident_status copy_with_peaks(ident_data *dst, const ident_data *src, int c)
+{
+    const data_config *dc = &src->configs[c];
+    int ci;
+    ident_status st = ident_data_copy_config(dst, src, c, &ci);
+    for (int k = 0; !st && k < dc->npeaks; k++) st = ident_data_add_peak(dst, ci, &src->peaks[dc->peak[k]].p);
+    return st;
+}
+
 ident_data *ident_data_without(const ident_data *d, int config)
 {
     if (!d) return NULL;
     ident_data *s = ident_data_new(d->njoints);
     if (!s || ident_data_set_source(s, ident_data_source(d), ident_data_provenance(d))) goto fail;
     for (int c = 0; c < d->nconfigs; c++) {
-        if (c == config) continue;
-        const data_config *dc = &d->configs[c];
-        int ci;
-        if (ident_data_copy_config(s, d, c, &ci)) goto fail;
-        for (int k = 0; k < dc->npeaks; k++)
-            if (ident_data_add_peak(s, ci, &d->peaks[dc->peak[k]].p)) goto fail;
+        if (c != config && copy_with_peaks(s, d, c)) goto fail;
     }
     return s;
 fail:
@@ -299,11 +304,7 @@ ident_data *ident_data_only(const ident_data *d, int c)
 {
     if (!d || c < 0 || c >= d->nconfigs) return NULL;
     ident_data *s = ident_data_new(d->njoints);
-    const data_config *dc = &d->configs[c];
-    int ci;
-    if (!s || ident_data_copy_config(s, d, c, &ci)) goto fail;
-    for (int k = 0; k < dc->npeaks; k++)
-        if (ident_data_add_peak(s, ci, &d->peaks[dc->peak[k]].p)) goto fail;
+    if (!s || copy_with_peaks(s, d, c)) goto fail;
     return s;
 fail:
     ident_data_free(s);

@@ -325,23 +325,33 @@ ident_status ident_fit_cost(ident_fit *f, const double *values, double *cost, do
     return st;
 }
 
-ident_status ident_fit_run(ident_fit *f)
+/* What a fit and an evaluation start with: the results cleared, the settings checked, the arm
+ * at the initial point (its values as the fit was made). */
+static ident_status begin(ident_fit *f, const char *what)
 {
-    if (!f) return IDENT_EINVAL;
     f->errmsg[0] = '\0';
     free_results(f);
-    fit_opts *o = &f->o;
+    const fit_opts *o = &f->o;
     int nf = o->nfree;
     if (nf < 1) return fail(f, IDENT_EINVAL, "no free parameter");
-    if (ident_data_active_peaks(f->d) == 0) return fail(f, IDENT_EVALUE, "no peaks to fit");
+    if (ident_data_active_peaks(f->d) == 0) return fail(f, IDENT_EVALUE, "no peaks to %s", what);
     for (int j = 0; j < nf; j++)
         if (o->log_scale[j] && !(o->lower[j] > 0)) return fail(f, IDENT_EVALUE, "log scale needs a positive lower bound");
-    /* the initial point: the arm's values, as the fit was made */
     if (flex_arm_set_values(f->arm, nf, o->param, f->initial) != FLEX_OK)
         return fail(f, IDENT_EVALUE, "%s", flex_arm_errmsg(f->arm));
     ident_status st = check_scale(f);
     if (st) return st;
     memset(&f->sum, 0, sizeof f->sum);
+    return IDENT_OK;
+}
+
+ident_status ident_fit_run(ident_fit *f)
+{
+    if (!f) return IDENT_EINVAL;
+    ident_status st = begin(f, "fit");
+    if (st) return st;
+    fit_opts *o = &f->o;
+    int nf = o->nfree;
     st = ident_fit_residuals_now(f, f->d, f->before, &f->sum.before);
     if (st) return st;
     /* the default number of starts grows while few of them agree on the best minimum: doubled
@@ -390,17 +400,8 @@ ident_status ident_fit_run(ident_fit *f)
 ident_status ident_fit_evaluate(ident_fit *f)
 {
     if (!f) return IDENT_EINVAL;
-    f->errmsg[0] = '\0';
-    free_results(f);
-    fit_opts *o = &f->o;
-    int nf = o->nfree;
-    if (nf < 1) return fail(f, IDENT_EINVAL, "no free parameter");
-    if (ident_data_active_peaks(f->d) == 0) return fail(f, IDENT_EVALUE, "no peaks to evaluate");
-    if (flex_arm_set_values(f->arm, nf, o->param, f->initial) != FLEX_OK)
-        return fail(f, IDENT_EVALUE, "%s", flex_arm_errmsg(f->arm));
-    ident_status st = check_scale(f);
+    ident_status st = begin(f, "evaluate");
     if (st) return st;
-    memset(&f->sum, 0, sizeof f->sum);
     memcpy(f->value, f->initial, sizeof f->value);
     f->sum.best_start = -1;
     st = ident_fit_residuals_now(f, f->d, f->before, &f->sum.before);

@@ -61,12 +61,7 @@ void flex_assemble_mass(const flex_ws *ws, const double *pv, double *mm)
         int nc = arm->body_ncoords[b];
         double m = flex_value_of(pv, e->field[BF_MASS]);
         double il[9], iw[9], lw[3];
-        il[0] = flex_value_of(pv, e->field[BF_IXX]);
-        il[4] = flex_value_of(pv, e->field[BF_IYY]);
-        il[8] = flex_value_of(pv, e->field[BF_IZZ]);
-        il[1] = il[3] = flex_value_of(pv, e->field[BF_IXY]);
-        il[2] = il[6] = flex_value_of(pv, e->field[BF_IXZ]);
-        il[5] = il[7] = flex_value_of(pv, e->field[BF_IYZ]);
+        flex_body_tensor(pv, e, il);
         int rotary = 0;
         for (int k = 0; k < 9; k++) rotary |= il[k] != 0;
         if (rotary) {   /* inertia in the base frame: R I R^T */

@@ -51,12 +51,7 @@ double flex_tangential_share(const flex_ws *ws, const double *phi)
         /* L = R I R^T w: the body's tensor in its frame, turned into the base frame */
         double il[9], wb[3], lb[3], l[3];
         const double *r = &ws->brot[9 * b];
-        il[0] = flex_value_of(pv, e->field[BF_IXX]);
-        il[4] = flex_value_of(pv, e->field[BF_IYY]);
-        il[8] = flex_value_of(pv, e->field[BF_IZZ]);
-        il[1] = il[3] = flex_value_of(pv, e->field[BF_IXY]);
-        il[2] = il[6] = flex_value_of(pv, e->field[BF_IXZ]);
-        il[5] = il[7] = flex_value_of(pv, e->field[BF_IYZ]);
+        flex_body_tensor(pv, e, il);
         for (int k = 0; k < 3; k++) wb[k] = dot3(&r[3 * k], w);   /* R^T w */
         for (int k = 0; k < 3; k++) lb[k] = il[k] * wb[0] + il[k + 3] * wb[1] + il[k + 6] * wb[2];
         for (int k = 0; k < 3; k++) l[k] = r[k] * lb[0] + r[k + 3] * lb[1] + r[k + 6] * lb[2];

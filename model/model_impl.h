@@ -102,6 +102,17 @@ void flex_axis_rotation(int axis, double angle, double r[9]);
  * (kby, or eiy / L^3), k[1] along z, k[2] torsion (kt, or gj / L); returns the length L. */
 double flex_link_stiffness(const double *pv, const flex_elem *e, double k[3]);
 
+/* The rotary inertia tensor of body element e in its own frame, column-major 3x3. */
+static inline void flex_body_tensor(const double *pv, const flex_elem *e, double il[9])
+{
+    il[0] = flex_value_of(pv, e->field[BF_IXX]);
+    il[4] = flex_value_of(pv, e->field[BF_IYY]);
+    il[8] = flex_value_of(pv, e->field[BF_IZZ]);
+    il[1] = il[3] = flex_value_of(pv, e->field[BF_IXY]);
+    il[2] = il[6] = flex_value_of(pv, e->field[BF_IXZ]);
+    il[5] = il[7] = flex_value_of(pv, e->field[BF_IYZ]);
+}
+
 /* Is the gear of joint element e rigid (a gear field at +inf) with parameter values pv? Then its
  * rotor coordinate is tied to the link side. */
 static inline int flex_gear_rigid(const double *pv, const flex_elem *e)
