@@ -475,9 +475,10 @@ static int two_mode(estimator *e, const candidate *c, const candidate *prev, con
     int first, n, have_prior = 0;
     pf_band band;
     if (!isfinite(neighbour)) {
-        /* a mode on the candidate's flank within NEIGHBOUR_HALFWIDTHS that makes no peak of its
-         * own (a weak mode beside a strong one): searched in a band that wide; when the search
-         * finds it as a resonance beyond the two-mode band, that band is extended over its own */
+        /* a mode on the candidate's flank that makes no peak of its own (a weak mode beside a
+         * strong one): searched with two modes in a band NEIGHBOUR_HALFWIDTHS wide; when the
+         * search finds a resonance beyond the two-mode band (or a pole beyond its own band),
+         * the two-mode band is extended over that mode's own */
         double reach = NEIGHBOUR_HALFWIDTHS * zeta0;
         n = fit_band(e, c->index, fc * exp(-reach), fc * exp(reach), lo_lim, hi_lim, MIN_FIT2_POINTS, &first);
         if (n >= MIN_FIT2_POINTS) {

@@ -186,7 +186,7 @@ static void test_weak_neighbour(void **state)
      * tests t04 and t12. At 0.01 it stands 3 dB above its saddle, no candidate, and lies beyond
      * the strong one's two-mode band: it was missed; the flank search finds it. At zeta 0.005 it
      * is a candidate of its own 17 half-widths from the strong one, where the one-mode fit was
-     * biased by 6 sigma without noise; the strong candidate's search reaches it beyond its band.
+     * biased by 6e-5 (1.7 sigma) without noise; the strong candidate's search reaches it beyond its band.
      * Both modes must be kept, within their sigmas of the truth, with sigmas no wider than a few
      * times those of the study (tests/peak_study.c: 3e-5 to 4e-4 relative). */
     const study_case *c = find_case("weak9%");
