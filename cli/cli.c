@@ -346,10 +346,15 @@ int cli_parse_long(const char *opt, const char *s, long lo, long hi, long *v)
     return 0;
 }
 
+int cli_ends_with(const char *s, const char *suffix)
+{
+    size_t n = strlen(s), k = strlen(suffix);
+    return n >= k && strcmp(s + n - k, suffix) == 0;
+}
+
 int cli_parse_report(const char *s, const char **path)
 {
-    size_t n = strlen(s);
-    if (n < 5 || strcmp(s + n - 5, ".html")) return cli_error("--report %s: a report file must end in .html", s);
+    if (!cli_ends_with(s, ".html")) return cli_error("--report %s: a report file must end in .html", s);
     *path = s;
     return 0;
 }

@@ -78,6 +78,8 @@ int cli_parse_angles(const char *s, int njoints, double *deg, char *err, size_t 
 int cli_parse_input(const char *s, int njoints, int *joint, char *err, size_t errlen);
 /* An integer option from lo to hi; 0 ok, else EXIT_USAGE after a message naming opt. */
 int cli_parse_long(const char *opt, const char *s, long lo, long hi, long *v);
+/* Does s end in suffix? */
+int cli_ends_with(const char *s, const char *suffix);
 /* Options several commands take, one parser each so that each has one range and one message;
  * 0 ok, else EXIT_USAGE after a message naming the option. */
 int cli_parse_report(const char *s, const char **path);   /* --report: a file name ending in .html */

@@ -135,12 +135,6 @@ static void show_progress(void *ctx, int done, int total, double best)
 
 /* ---------------------------------------------------------------- options */
 
-static int ends_with(const char *s, const char *suffix)
-{
-    size_t n = strlen(s), k = strlen(suffix);
-    return n >= k && strcmp(s + n - k, suffix) == 0;
-}
-
 static int fit_option(void *ctx, int id, const char *arg)
 {
     fit_args *a = ctx;
@@ -364,7 +358,7 @@ int cmd_fit(int argc, char **argv)
     static fio_spec spec;
     char err[FIO_ERRLEN + 512];
     const char *data_path = input;
-    int spec_given = !a.campaign && ends_with(input, ".fit");
+    int spec_given = !a.campaign && cli_ends_with(input, ".fit");
     if (spec_given) {
         if (fio_read_spec(input, &spec, err)) return cli_error("%s", err);
         data_path = spec.data;

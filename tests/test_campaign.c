@@ -56,6 +56,15 @@ static void expect_bad(struct run *r, const char *what, const char *must)
 }
 
 /* The campaign: one simulated sweep per test (Hz, 1 to 25 Hz, 2% noise), and its manifest. */
+/* The value of parameter `name` in a parsed --params-out file; NAN when it is not there. */
+static double param_value(const struct csv *c, const char *name)
+{
+    double v = NAN;
+    for (size_t i = 1; i < c->n; i++)
+        if (!strcmp(csv_get(c, i, 0), name)) parse_num(csv_get(c, i, 1), &v);
+    return v;
+}
+
 static int setup_campaign(void **state)
 {
     int rc = harness_setup(state);
@@ -115,10 +124,7 @@ static void test_fit_campaign_recovers_truth(void **state)
         char *text = slurp(params, NULL);
         csv_parse(&c, text ? text : "");
         for (int j = 0; j < 5; j++) {
-            double v = NAN;
-            for (size_t i = 1; i < c.n; i++)
-                if (!strcmp(csv_get(&c, i, 0), NAMES[j]))
-                    parse_num(csv_get(&c, i, 1), &v);
+            double v = param_value(&c, NAMES[j]);
             CHECK(&r, near(v, TRUTH[j], j == 4 ? 0.01 : 0.03, 0), "%s = %.6g, truth %g", NAMES[j], v, TRUTH[j]);
         }
         csv_free(&c);
@@ -343,10 +349,7 @@ static void test_demo_campaign(void **state)
         struct csv c;
         csv_parse(&c, text ? text : "");
         for (int j = 0; j < 5; j++) {
-            double v = NAN;
-            for (size_t i = 1; i < c.n; i++)
-                if (!strcmp(csv_get(&c, i, 0), NAMES[j]))
-                    parse_num(csv_get(&c, i, 1), &v);
+            double v = param_value(&c, NAMES[j]);
             CHECK(&r, near(v, truth[j], j == 4 ? 0.02 : 0.03, 0), "demo campaign: %s = %.6g, truth %g (%.2f%% off)", NAMES[j],
                   v, truth[j], 100 * (v / truth[j] - 1));
         }
